@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.16)
+project(exo_config NONE)
+find_package(ament_cmake REQUIRED)
+install(DIRECTORY launch params urdf eds DESTINATION share/${PROJECT_NAME})
+ament_package()

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "exo_control"
+
+# Executables: `ros2 run exo_control <name>` (installed to install/exo_control/lib/exo_control/<name>).
+CONSOLE_SCRIPTS: list[str] = [
+]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="exo-stack maintainers",
+    maintainer_email="maintainers@exo-stack.org",
+    description="Virtual-mass QP controller (WECC) with its baselines, haptic rendering, admittance-shaping hip controller and hip/knee tracking loops.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": CONSOLE_SCRIPTS},
+)

@@ -1,0 +1,1 @@
+"""Gait-state machine, whole-exoskeleton interaction-torque estimator and exoskeleton model (WECC)."""

@@ -1,0 +1,1 @@
+"""Hybrid FES controllers and the stimulator allocator with its output safety layer."""

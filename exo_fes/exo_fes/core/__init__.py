@@ -1,0 +1,1 @@
+"""Pure-Python core of exo_fes (no rclpy import): the math and the state."""

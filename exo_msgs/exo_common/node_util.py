@@ -1,0 +1,87 @@
+"""Helpers for thin rclpy nodes: parameters with descriptors, sensor QoS, clean start-up and shutdown.
+
+Follows the ros2/examples pattern: declare parameters at construction, fail early with a clear message on a bad
+value, destroy the node and shut rclpy down in ``finally``.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any, Callable
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+
+#: sensor data on the hot path: best effort, depth 1 (DESIGN.md).
+SENSOR_QOS: QoSProfile = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
+                                    history=qos_profile_sensor_data.history,
+                                    durability=qos_profile_sensor_data.durability)
+#: commands: reliable, depth 1 (a stale command is worse than a lost one; the watchdog handles loss).
+COMMAND_QOS: QoSProfile = QoSProfile(depth=1)
+
+
+class ParameterError(ValueError):
+    """A parameter has a value the node cannot run with."""
+
+
+def declare(node: Node, name: str, default: Any, description: str, *, lo: float | None = None,
+            hi: float | None = None, read_only: bool = False, choices: tuple[str, ...] | None = None) -> Any:
+    """Declare a parameter with a descriptor (and range) and return its validated value."""
+    desc = ParameterDescriptor(description=description, read_only=read_only)
+    if choices:
+        desc.additional_constraints = "one of: " + ", ".join(choices)
+    if lo is not None and hi is not None:
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+        elif isinstance(default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except Exception as exc:  # rclpy raises InvalidParameterValueException etc. with a terse text
+        raise ParameterError(f"parameter '{name}': {exc}") from exc
+    if choices and value not in choices:
+        raise ParameterError(f"parameter '{name}' = {value!r}: must be one of {', '.join(choices)}")
+    if lo is not None and isinstance(value, (int, float)) and not isinstance(value, bool) and value < lo:
+        raise ParameterError(f"parameter '{name}' = {value}: below the minimum {lo}")
+    if hi is not None and isinstance(value, (int, float)) and not isinstance(value, bool) and value > hi:
+        raise ParameterError(f"parameter '{name}' = {value}: above the maximum {hi}")
+    return value
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, executor_cls=None) -> int:
+    """Create the node, spin it until Ctrl-C/SIGTERM, always clean up. Returns a process exit code."""
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        if executor_cls is None:
+            rclpy.spin(node)
+        else:
+            ex = executor_cls()
+            ex.add_node(node)
+            ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as exc:
+        print(f"[error] {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if callable(close):
+                try:
+                    close()
+                except Exception as exc:  # closing must never hide the original error
+                    print(f"[warn] close failed: {exc}", file=sys.stderr)
+            node.destroy_node()
+        try:
+            rclpy.try_shutdown()
+        except Exception:  # try_shutdown can race the signal handler (ENV.md)
+            pass
+    return code

@@ -1,0 +1,1 @@
+"""Workspace tooling: YAML launch-file runner and MCAP bag recorder/player."""

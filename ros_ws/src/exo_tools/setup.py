@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "exo_tools"
+
+# Executables: `ros2 run exo_tools <name>` (installed to install/exo_tools/lib/exo_tools/<name>).
+CONSOLE_SCRIPTS: list[str] = [
+]
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="exo-stack maintainers",
+    maintainer_email="maintainers@exo-stack.org",
+    description="Workspace tooling: YAML launch-file runner and MCAP bag recorder/player.",
+    license="Apache-2.0",
+    entry_points={"console_scripts": CONSOLE_SCRIPTS},
+)
