@@ -11,6 +11,11 @@ PY="${EXO_PYTHON:-python3.11}"
 command -v "$PY" >/dev/null 2>&1 || PY=python3
 say() { echo "[setup] $*"; }
 
+# one set-up at a time (parallel shells or test sessions share the venv and the build folders)
+mkdir -p "$WS/log"
+exec 9>"$WS/log/.setup.lock"
+flock 9
+
 # 1. virtual environment with the locked wheels (re-installed only when the lock changes)
 lock_hash=$(sha256sum "$WS/requirements.lock" | cut -c1-16)
 if [ ! -x "$VENV/bin/python" ]; then
