@@ -1,0 +1,333 @@
+"""The planar whole-exoskeleton model (WECC spec §3.1-§3.2, App. B-D) built in pinocchio from the shared URDF.
+
+One pinocchio *flight model* (spec §3.2 "How to get these with pinocchio"): a composite root joint
+prismatic-x + prismatic-y + revolute-z at the backpack (hip axis), then the four revolute joints, gravity along -y.
+Everything else is a projection of it:
+
+- flight (9): ``flight_terms(q7, v7) -> (M_fly, b_fly, g_fly)``;
+- single stance (1), (29)-(31): the stance ankle pinned, ``stance_terms(q5, v5, 'left'|'right')``;
+- double stance (4)-(8): ``double_stance_terms(q5, v5, alpha)``;
+- the other ankle's Jacobian in a stance model (2), (16), (17): ``other_ankle_jacobian(q5, stance)``;
+- the simplified per-leg 2x2 models (10), App. C (32)-(34): ``simplified_leg_terms(q5, v5, leg, leg_in_stance)``.
+
+Coordinates: q5 = [theta0, LH, LK, RH, RK] (stance models), q7 = [x0, y0, theta0, LH, LK, RH, RK] (flight model),
+signs as in exo_common.joints (hip flexion +, knee flexion -, theta0 = 0 upright, + leaning back).
+Generalized gravity is g = dV/dq with y up (spec §10 item 5); b = nle - g (Coriolis/centrifugal).
+The apparent rotor inertia is NOT in these M (link-side equations (1), (15)-(17)); ``rotor_matrix()`` gives it for
+the places where tau_motor is the actuation (QP (24), identification (14)), spec §3.2 and §10 item 25.
+
+No rclpy here. Hot-path methods reuse one pinocchio Data and cache the last (q5, v5) pass, so asking for the left
+and right stance terms and the Jacobians of the same sample costs one pinocchio pass.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+#: the URDF's fixed joints that carry the per-subject link lengths (config/urdf/exo.urdf header).
+_THIGH_JOINT = "{leg}_thigh_length"
+_SHANK_JOINT = "{leg}_shank_length"
+_ANKLE_FRAME = "{leg}_ankle"
+_LEGS = ("left", "right")
+#: q5 indices of each leg's [hip, knee]
+LEG_COORDS: dict[str, tuple[int, int]] = {"left": (1, 2), "right": (3, 4)}
+
+
+class ModelError(ValueError):
+    """The URDF or a model argument is unusable."""
+
+
+def default_urdf_path() -> Path:
+    """config/urdf/exo.urdf: the installed ``exo_config`` share first, else the repository's sources."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+        try:
+            p = Path(get_package_share_directory("exo_config")) / "urdf" / "exo.urdf"
+            if p.is_file():
+                return p
+        except (PackageNotFoundError, ValueError, KeyError):
+            pass
+    except ImportError:  # ament_index_python not installed: source-only use
+        pass
+    candidates = []
+    if os.environ.get("EXO_ROOT"):
+        candidates.append(Path(os.environ["EXO_ROOT"]) / "config" / "urdf" / "exo.urdf")
+    candidates.append(Path(__file__).resolve().parents[3] / "config" / "urdf" / "exo.urdf")
+    for p in candidates:
+        if p.is_file():
+            return p
+    raise ModelError("exo.urdf not found: neither the exo_config share nor <repo>/config/urdf/exo.urdf exists "
+                     "(build the workspace with ros_ws/setup.sh, or pass path=)")
+
+
+def _set_length(robot: ET.Element, joint_name: str, length: float) -> None:
+    """Scale the origin of the fixed joint ``joint_name`` to ``length`` (keeps the URDF's direction)."""
+    for j in robot.iter("joint"):
+        if j.get("name") == joint_name:
+            origin = j.find("origin")
+            if origin is None:
+                raise ModelError(f"URDF joint '{joint_name}' has no <origin>")
+            xyz = np.array([float(s) for s in origin.get("xyz", "0 0 0").split()])
+            n = float(np.linalg.norm(xyz))
+            direction = xyz / n if n > 0 else np.array([0.0, -1.0, 0.0])
+            origin.set("xyz", " ".join(f"{c:.9g}" for c in direction * length))
+            return
+    raise ModelError(f"URDF has no joint '{joint_name}' (needed to set the link length)")
+
+
+def _pair(value, name: str) -> tuple[float, float]:
+    arr = np.broadcast_to(np.asarray(value, dtype=float), (2,))
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0.05) or np.any(arr > 1.0):
+        raise ModelError(f"{name} = {value}: need two finite lengths in (0.05, 1.0] m (left, right)")
+    return float(arr[0]), float(arr[1])
+
+
+@dataclass(frozen=True, slots=True)
+class FlightPass:
+    """One pinocchio pass at (q5, v5) with the base at rest and at the origin (b_fly, the drifts and the Jacobians
+    do not depend on the base position or linear velocity in the plane). Arrays are owned (copies)."""
+
+    M: np.ndarray       # (7, 7) M_fly, symmetric
+    b: np.ndarray       # (7,) b_fly = nle - g
+    g: np.ndarray       # (7,) g_fly = dV/dq
+    J_left: np.ndarray  # (2, 5) theta columns of the left-ankle Jacobian (world x, y rows): J-hat_l
+    J_right: np.ndarray  # (2, 5) J-hat_r
+    a_left: np.ndarray  # (2,) left-ankle drift acceleration J-dot_l v (classical, q-ddot = 0)
+    a_right: np.ndarray  # (2,)
+    p_left: np.ndarray  # (2,) left-ankle position relative to the hip axis (world-aligned)
+    p_right: np.ndarray  # (2,)
+
+
+def _build(urdf_text: str, lengths: dict[str, tuple[float, float]], keep_mass: tuple[str, ...] | None):
+    robot = ET.fromstring(urdf_text)
+    for i, leg in enumerate(_LEGS):
+        _set_length(robot, _THIGH_JOINT.format(leg=leg), lengths["thigh"][i])
+        _set_length(robot, _SHANK_JOINT.format(leg=leg), lengths["shank"][i])
+    root = pin.JointModelComposite(3)
+    root.addJoint(pin.JointModelPX())
+    root.addJoint(pin.JointModelPY())
+    root.addJoint(pin.JointModelRZ())
+    model = pin.buildModelFromXML(ET.tostring(robot, encoding="unicode"), root)
+    expected = ["universe", "root_joint", "left_hip", "left_knee", "right_hip", "right_knee"]
+    if list(model.names) != expected or model.nq != 7 or model.nv != 7:
+        raise ModelError(f"URDF must give the joints {expected[2:]} in this order under the backpack "
+                         f"(got {list(model.names)[2:]}, nv={model.nv})")
+    model.gravity.linear = np.array([0.0, -9.81, 0.0])
+    if keep_mass is not None:
+        # App. C (32)-(34): the simplified models keep only one leg's links (spec §3.2 item 7)
+        keep = {f"{leg}_{j}" for leg in keep_mass for j in ("hip", "knee")}
+        for jid in range(1, model.njoints):
+            if model.names[jid] not in keep:
+                model.inertias[jid] = pin.Inertia.Zero()
+    return model
+
+
+class ExoModel:
+    """Planar exoskeleton model: the flight model (9) and its stance projections, App. B (29)-(31)."""
+
+    def __init__(self, urdf_text: str, thigh_length=(0.39, 0.39), shank_length=(0.40, 0.40),
+                 rotor_inertia: float = 1.87, source: str = "<string>"):
+        if not np.isfinite(rotor_inertia) or rotor_inertia < 0:
+            raise ModelError(f"rotor_inertia = {rotor_inertia}: must be finite and >= 0 kg m^2")
+        lengths = {"thigh": _pair(thigh_length, "thigh_length"), "shank": _pair(shank_length, "shank_length")}
+        try:
+            self.model = _build(urdf_text, lengths, None)
+            self._leg_models = {leg: _build(urdf_text, lengths, (leg,)) for leg in _LEGS}
+        except ET.ParseError as exc:
+            raise ModelError(f"URDF {source}: not valid XML ({exc})") from exc
+        self.source = source
+        self.thigh_length = lengths["thigh"]
+        self.shank_length = lengths["shank"]
+        self.rotor_inertia = float(rotor_inertia)
+        self.gravity = 9.81
+        self.data = self.model.createData()
+        self._leg_data = {leg: m.createData() for leg, m in self._leg_models.items()}
+        self._frames = {leg: self.model.getFrameId(_ANKLE_FRAME.format(leg=leg)) for leg in _LEGS}
+        for leg, fid in self._frames.items():
+            if fid >= self.model.nframes:
+                raise ModelError(f"URDF {source}: no link '{_ANKLE_FRAME.format(leg=leg)}'")
+        self.total_mass = float(pin.computeTotalMass(self.model))
+        self._q7 = np.zeros(7)
+        self._v7 = np.zeros(7)
+        self._zero7 = np.zeros(7)
+        self._cache_key: tuple[bytes, bytes] | None = None
+        self._cache: FlightPass | None = None
+        self._leg_cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        # T_s = [[-J-hat_s], [I5]] (spec §3.2 item 5), lower block fixed
+        self._T = {leg: np.vstack((np.zeros((2, 5)), np.eye(5))) for leg in _LEGS}
+
+    # ---------------------------------------------------------------- construction
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike | None = None, thigh_length=(0.39, 0.39), shank_length=(0.40, 0.40),
+                  rotor_inertia: float = 1.87) -> "ExoModel":
+        """Load config/urdf/exo.urdf (path None: the installed exo_config share, else the repository's file),
+        set the per-subject link lengths (left, right) [m] and the apparent rotor inertia [kg m^2]."""
+        p = Path(path) if path else default_urdf_path()
+        try:
+            text = p.read_text()
+        except OSError as exc:
+            raise ModelError(f"cannot read URDF {p}: {exc}") from exc
+        return cls(text, thigh_length, shank_length, rotor_inertia, source=str(p))
+
+    # ---------------------------------------------------------------- flight model (9)
+    def flight_terms(self, q7, v7) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(9): M_fly (7x7), b_fly (7), g_fly (7) at the flight coordinates q7 and velocities v7."""
+        q = np.asarray(q7, dtype=float)
+        v = np.asarray(v7, dtype=float)
+        m, d = self.model, self.data
+        M = pin.crba(m, d, q)
+        M = 0.5 * (M + M.T)
+        g = pin.computeGeneralizedGravity(m, d, q).copy()
+        b = pin.nonLinearEffects(m, d, q, v) - g
+        return M, b, g
+
+    def _pass(self, q5, v5) -> FlightPass:
+        q5 = np.asarray(q5, dtype=float)
+        v5 = np.asarray(v5, dtype=float)
+        if q5.shape != (5,) or v5.shape != (5,):
+            raise ModelError(f"q5 and v5 must have 5 entries [theta0, LH, LK, RH, RK] (got {q5.shape}, {v5.shape})")
+        key = (q5.tobytes(), v5.tobytes())
+        if key == self._cache_key:
+            return self._cache
+        m, d = self.model, self.data
+        q, v = self._q7, self._v7
+        q[2:] = q5
+        v[2:] = v5
+        pin.computeJointJacobians(m, d, q)
+        pin.updateFramePlacements(m, d)
+        fl, fr = self._frames["left"], self._frames["right"]
+        Jl = pin.getFrameJacobian(m, d, fl, pin.LOCAL_WORLD_ALIGNED)[:2, 2:].copy()
+        Jr = pin.getFrameJacobian(m, d, fr, pin.LOCAL_WORLD_ALIGNED)[:2, 2:].copy()
+        pl = d.oMf[fl].translation[:2].copy()
+        pr = d.oMf[fr].translation[:2].copy()
+        M = pin.crba(m, d, q)
+        M = 0.5 * (M + M.T)
+        g = pin.computeGeneralizedGravity(m, d, q).copy()
+        b = pin.nonLinearEffects(m, d, q, v) - g
+        pin.forwardKinematics(m, d, q, v, self._zero7)
+        al = pin.getFrameClassicalAcceleration(m, d, fl, pin.LOCAL_WORLD_ALIGNED).linear[:2].copy()
+        ar = pin.getFrameClassicalAcceleration(m, d, fr, pin.LOCAL_WORLD_ALIGNED).linear[:2].copy()
+        self._cache = FlightPass(M, b, g, Jl, Jr, al, ar, pl, pr)
+        self._cache_key = key
+        return self._cache
+
+    def flight_pass(self, q5, v5) -> FlightPass:
+        """All flight-model quantities at (q5, v5) with the base at rest (spec §3.2 steps 2-4)."""
+        return self._pass(q5, v5)
+
+    # ---------------------------------------------------------------- stance models (1), (29)-(31)
+    @staticmethod
+    def _check_leg(stance: str) -> str:
+        if stance not in _LEGS:
+            raise ModelError(f"stance/leg must be 'left' or 'right' (got {stance!r})")
+        return stance
+
+    def _project(self, fp: FlightPass, stance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        # spec §3.2 item 5: T_s = [[-J-hat_s], [I5]]; M_s = T'MT, g_s = T'g (39), b_s = T'(b - M[:, :2] a_s)
+        J = fp.J_left if stance == "left" else fp.J_right
+        a = fp.a_left if stance == "left" else fp.a_right
+        T = self._T[stance]
+        T[:2, :] = -J
+        Tt = T.T
+        M = Tt @ fp.M @ T
+        g = Tt @ fp.g
+        b = Tt @ (fp.b - fp.M[:, :2] @ a)
+        return 0.5 * (M + M.T), b, g
+
+    def stance_terms(self, q5, v5, stance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(1), (29)-(31): M_i (5x5), b_i (5), g_i (5) of the single-stance model, the ``stance`` ankle pinned."""
+        return self._project(self._pass(q5, v5), self._check_leg(stance))
+
+    def double_stance_terms(self, q5, v5, alpha: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(4)-(7): M_ds, b_ds, g_ds = alpha * X_ls + (1 - alpha) * X_rs; alpha (8) clipped to [0, 1]."""
+        if not np.isfinite(alpha):
+            raise ModelError(f"alpha = {alpha}: must be finite")
+        a = min(max(float(alpha), 0.0), 1.0)
+        fp = self._pass(q5, v5)
+        Ml, bl, gl = self._project(fp, "left")
+        Mr, br, gr = self._project(fp, "right")
+        return a * Ml + (1 - a) * Mr, a * bl + (1 - a) * br, a * gl + (1 - a) * gr
+
+    def other_ankle_jacobian(self, q5, stance: str) -> np.ndarray:
+        """(2), (16), (17): Jacobian (2x5) of the other ankle's position in the ``stance`` model (spec §3.2 item 6):
+        J_r^(ls) = J-hat_r - J-hat_l, J_l^(rs) = J-hat_l - J-hat_r."""
+        self._check_leg(stance)
+        fp = self._pass(q5, self._v5_for_jacobian(q5))
+        return fp.J_right - fp.J_left if stance == "left" else fp.J_left - fp.J_right
+
+    def _v5_for_jacobian(self, q5) -> np.ndarray:
+        # Jacobians do not depend on v: reuse the cached pass when q5 matches, else a pass at rest
+        if self._cache_key is not None and self._cache_key[0] == np.asarray(q5, dtype=float).tobytes():
+            return np.frombuffer(self._cache_key[1])
+        return np.zeros(5)
+
+    def ankle_jacobians(self, q5) -> tuple[np.ndarray, np.ndarray]:
+        """J-hat_l, J-hat_r (2x5): the theta columns of the flight-model ankle Jacobians (App. D, (39)-(43))."""
+        fp = self._pass(q5, self._v5_for_jacobian(q5))
+        return fp.J_left.copy(), fp.J_right.copy()
+
+    def ankle_positions(self, q5, stance: str) -> tuple[np.ndarray, np.ndarray]:
+        """(left, right) ankle positions [x, y] in m with the ``stance`` ankle at the origin (world axes)."""
+        self._check_leg(stance)
+        fp = self._pass(q5, self._v5_for_jacobian(q5))
+        origin = fp.p_left if stance == "left" else fp.p_right
+        return fp.p_left - origin, fp.p_right - origin
+
+    def hip_position(self, q5, stance: str) -> np.ndarray:
+        """Hip-axis (backpack origin) position [x, y] with the ``stance`` ankle at the origin."""
+        self._check_leg(stance)
+        fp = self._pass(q5, self._v5_for_jacobian(q5))
+        return -(fp.p_left if stance == "left" else fp.p_right)
+
+    # ---------------------------------------------------------------- simplified per-leg models (10), App. C
+    def simplified_leg_terms(self, q5, v5, leg: str, leg_in_stance: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """App. C (32)-(34): M (2x2), b (2), g (2) of one leg as its own 2R chain (spec §3.2 item 7).
+
+        Only that leg's links have mass and only its two coordinates move (theta0 enters as the gravity reference).
+        Stance leg: its own ankle pinned (inverted 2R chain). Swing leg: the other ankle pinned, so the hip is fixed
+        (a pendulum hanging from the hip).
+        """
+        self._check_leg(leg)
+        q5 = np.asarray(q5, dtype=float)
+        v5 = np.asarray(v5, dtype=float)
+        if q5.shape != (5,) or v5.shape != (5,):
+            raise ModelError("q5 and v5 must have 5 entries [theta0, LH, LK, RH, RK]")
+        i, k = LEG_COORDS[leg]
+        stance = leg if leg_in_stance else ("right" if leg == "left" else "left")
+        m, d = self._leg_models[leg], self._leg_data[leg]
+        q = np.zeros(7)
+        q[2:] = q5
+        v = np.zeros(7)
+        v[2 + i] = v5[i]
+        v[2 + k] = v5[k]
+        fid = self._frames[stance]
+        pin.computeJointJacobians(m, d, q)
+        J = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[:2, 2:]
+        M = pin.crba(m, d, q)
+        M = 0.5 * (M + M.T)
+        g = pin.computeGeneralizedGravity(m, d, q).copy()
+        b = pin.nonLinearEffects(m, d, q, v) - g
+        pin.forwardKinematics(m, d, q, v, self._zero7)
+        a = pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear[:2]
+        T = np.vstack((-J, np.eye(5)))
+        Ms = T.T @ M @ T
+        bs = T.T @ (b - M[:, :2] @ a)
+        gs = T.T @ g
+        idx = np.array([i, k])
+        return Ms[np.ix_(idx, idx)], bs[idx], gs[idx]
+
+    # ---------------------------------------------------------------- actuation
+    def rotor_matrix(self) -> np.ndarray:
+        """G on the joint diagonal (5x5, zero for theta0): add to M where tau_motor is the actuation (QP (24), (14))."""
+        return np.diag([0.0] + [self.rotor_inertia] * 4)
+
+    def __repr__(self) -> str:
+        return (f"ExoModel(source={self.source!r}, thigh={self.thigh_length}, shank={self.shank_length}, "
+                f"rotor_inertia={self.rotor_inertia}, mass={self.total_mass:.2f} kg)")
