@@ -1,0 +1,216 @@
+"""Interaction-torque estimator (WECC spec §3.4): the torque the user applies to the exoskeleton, as generalized
+forces [theta0, LH, LK, RH, RK] of the stance model, from q, q-dot, the link-side strain-gauge torques and the gait
+state. No accelerations are used: the inertial term M q-ddot is neglected, as in the paper (spec §3.4).
+
+- single stance (15): tau_int = -S' tau_joint + b_i + g_i, i = ls | rs;
+- double stance (19): both pinned models (16), (17) stacked with the vertical load ratio row (corrected, spec §10
+  item 2: alpha F_r,y - (1 - alpha) F_l,y = 0) and the left GRF direction row (18) F_l,x - gamma F_l,y = 0, solved
+  by least squares for xi = [F_r, F_l, tau_int]; gamma = 0 when ``gamma_zero`` (no horizontal GRF sensing);
+- simplified per leg (20), sign corrected (spec §10 item 4): tau_leg = -tau_joint_leg + b + g of the leg's 2R chain
+  (stance: ankle pinned, swing: hip fixed), backpack component 0;
+- FLIGHT is a fault (spec §10 item 10): no estimate, ``valid`` False.
+
+An optional first-order low-pass on the estimate (``lowpass_hz``, default 10 Hz; 0 = off) is not in the paper: a
+prototype of this plant needed it for the WECC loop to be stable with the Table IV virtual masses and a one-cycle
+delay at 333 Hz (DESIGN.md). It is applied here, once, so every controller sees the same filtered estimate; ``raw``
+keeps the unfiltered value.
+No rclpy here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Iterable, Sequence
+
+import numpy as np
+from exo_common.samples import SensorSample
+
+from .gait import DOUBLE_STANCE, FLIGHT, LEFT_STANCE, RIGHT_STANCE, GaitEstimate, GaitParams, GaitStateMachine
+from .model import LEG_COORDS, ExoModel
+
+_ZERO5 = np.zeros(5)
+_ZERO4 = np.zeros(4)
+
+
+@dataclass(frozen=True, slots=True)
+class EstimatorParams:
+    """Estimator settings. ``use_simplified`` selects (20) instead of the whole-body (15)/(19)."""
+
+    use_simplified: bool = False
+    gamma_zero: bool = False    # (19) with gamma = 0 (insoles/FSRs: no horizontal force), spec §3.4
+    lowpass_hz: float = 10.0    # first-order low-pass cutoff on the estimate [Hz]; 0 = off (DESIGN.md)
+    max_gap: float = 0.1        # [s] a longer gap between samples restarts the low-pass from the new value
+
+    def __post_init__(self):
+        if not (math.isfinite(self.lowpass_hz) and 0.0 <= self.lowpass_hz <= 1000.0):
+            raise ValueError(f"lowpass_hz = {self.lowpass_hz}: must be in [0, 1000] Hz (0 = off)")
+        if not (math.isfinite(self.max_gap) and self.max_gap > 0.0):
+            raise ValueError(f"max_gap = {self.max_gap}: must be > 0 s")
+
+
+@dataclass(frozen=True, slots=True)
+class TorqueEstimate:
+    """One estimate. When ``valid`` is False, ``torque`` and ``raw`` are zeros and must not be used."""
+
+    t: float
+    torque: np.ndarray      # (5,) [Nm] filtered estimate [theta0, LH, LK, RH, RK]
+    valid: bool
+    gait_state: int         # the gait state it was computed in
+    raw: np.ndarray         # (5,) [Nm] before the low-pass
+    reason: str = ""        # why it is invalid (empty when valid)
+    forces: np.ndarray = field(default_factory=lambda: np.zeros(4))  # DS only: solved [F_r,x, F_r,y, F_l,x, F_l,y]
+
+
+def single_stance_estimate(model: ExoModel, q5, v5, tau_joint, stance: str) -> np.ndarray:
+    """(15) tau_int = -S' tau_joint + b_i + g_i with the ``stance`` ankle pinned."""
+    _, b, g = model.stance_terms(q5, v5, stance)
+    out = b + g
+    out[1:] -= tau_joint
+    return out
+
+
+def double_stance_system(model: ExoModel, q5, v5, tau_joint, alpha: float, gamma: float
+                         ) -> tuple[np.ndarray, np.ndarray]:
+    """(19) K (12x9) and m (12) for xi = [F_r,x, F_r,y, F_l,x, F_l,y, tau_int], ratio row corrected (§10 item 2)."""
+    _, b_ls, g_ls = model.stance_terms(q5, v5, "left")
+    _, b_rs, g_rs = model.stance_terms(q5, v5, "right")
+    J_r = model.other_ankle_jacobian(q5, "left")    # J_r^(ls)
+    J_l = model.other_ankle_jacobian(q5, "right")   # J_l^(rs) = -J_r^(ls)
+    K = np.zeros((12, 9))
+    K[0:5, 0:2] = J_r.T          # (16): tau_int + J_r' F_r = -S' tau_joint + b_ls + g_ls
+    K[0:5, 4:9] = np.eye(5)
+    K[5:10, 2:4] = J_l.T         # (17): tau_int + J_l' F_l = -S' tau_joint + b_rs + g_rs
+    K[5:10, 4:9] = np.eye(5)
+    K[10, 1] = alpha             # (8), corrected: alpha F_r,y - (1 - alpha) F_l,y = 0
+    K[10, 3] = -(1.0 - alpha)
+    K[11, 2] = 1.0               # (18): F_l,x - gamma F_l,y = 0
+    K[11, 3] = -gamma
+    m = np.zeros(12)
+    m[0:5] = b_ls + g_ls
+    m[0:5][1:] -= tau_joint
+    m[5:10] = b_rs + g_rs
+    m[5:10][1:] -= tau_joint
+    return K, m
+
+
+def double_stance_estimate(model: ExoModel, q5, v5, tau_joint, alpha: float, gamma: float
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """(19) by least squares: returns (tau_int (5), [F_r,x, F_r,y, F_l,x, F_l,y])."""
+    K, m = double_stance_system(model, q5, v5, tau_joint, alpha, gamma)
+    xi = np.linalg.lstsq(K, m, rcond=None)[0]
+    return xi[4:9], xi[0:4]
+
+
+def simplified_estimate_terms(model: ExoModel, q5, v5, tau_joint, left_stance: bool, right_stance: bool
+                              ) -> np.ndarray:
+    """(20), sign corrected (§10 item 4): per leg tau = -tau_joint + b + g of its 2R chain; backpack 0."""
+    out = np.zeros(5)
+    for leg, in_stance in (("left", left_stance), ("right", right_stance)):
+        _, b, g = model.simplified_leg_terms(q5, v5, leg, in_stance)
+        i, k = LEG_COORDS[leg]
+        out[i] = b[0] + g[0] - tau_joint[i - 1]
+        out[k] = b[1] + g[1] - tau_joint[k - 1]
+    return out
+
+
+class InteractionTorqueEstimator:
+    """(15) / (19) / (20) per sensor sample, plus the optional low-pass. ``update`` never raises on bad data:
+    it returns an invalid estimate with the reason."""
+
+    def __init__(self, model: ExoModel, params: EstimatorParams | None = None):
+        self.model = model
+        self.params = params or EstimatorParams()
+        self.reset()
+
+    def reset(self) -> None:
+        self._y: np.ndarray | None = None
+        self._t_prev = -math.inf
+
+    def _invalid(self, t: float, state: int, reason: str) -> TorqueEstimate:
+        self.reset()  # restart the filter from fresh data after any fault
+        return TorqueEstimate(t=t, torque=_ZERO5.copy(), valid=False, gait_state=state, raw=_ZERO5.copy(),
+                              reason=reason)
+
+    @staticmethod
+    def check_sample(sample: SensorSample) -> str:
+        """Empty string when the sample is usable, else the reason."""
+        for name in ("q", "qd", "tau_joint"):
+            if np.shape(getattr(sample, name)) != (4,):
+                return f"{name} must have 4 entries (got shape {np.shape(getattr(sample, name))})"
+        if not sample.is_finite():
+            return "non-finite sensor value"
+        return ""
+
+    def simplified_estimate(self, sample: SensorSample, gait: GaitEstimate) -> np.ndarray:
+        """(20) per leg, sign corrected; leg phase from the gait state (stance when its foot is in contact)."""
+        return simplified_estimate_terms(self.model, sample.q5, sample.qd5, np.asarray(sample.tau_joint, float),
+                                         gait.left_stance, gait.right_stance)
+
+    def whole_body_estimate(self, sample: SensorSample, gait: GaitEstimate) -> tuple[np.ndarray, np.ndarray]:
+        """(15) in single stance, (19) in double stance; returns (tau_int, DS forces or zeros)."""
+        q5, v5 = sample.q5, sample.qd5
+        tau = np.asarray(sample.tau_joint, float)
+        if gait.state == LEFT_STANCE:
+            return single_stance_estimate(self.model, q5, v5, tau, "left"), _ZERO4
+        if gait.state == RIGHT_STANCE:
+            return single_stance_estimate(self.model, q5, v5, tau, "right"), _ZERO4
+        gamma = 0.0 if self.params.gamma_zero else gait.gamma
+        return double_stance_estimate(self.model, q5, v5, tau, gait.alpha, gamma)
+
+    def update(self, sample: SensorSample, gait: GaitEstimate | None) -> TorqueEstimate:
+        t = float(sample.t) if np.isfinite(sample.t) else self._t_prev
+        if gait is None:
+            return self._invalid(t, FLIGHT, "no gait state")
+        state = gait.state
+        reason = self.check_sample(sample)
+        if reason:
+            return self._invalid(t, state, reason)
+        if state == FLIGHT:
+            return self._invalid(t, state, "flight: no estimate (spec §10 item 10)")
+        if state not in (LEFT_STANCE, RIGHT_STANCE, DOUBLE_STANCE):
+            return self._invalid(t, state, f"unknown gait state {state}")
+        if not (math.isfinite(gait.alpha) and math.isfinite(gait.gamma)):
+            return self._invalid(t, state, "non-finite alpha/gamma")
+        forces = _ZERO4
+        if self.params.use_simplified:
+            raw = self.simplified_estimate(sample, gait)
+        else:
+            raw, forces = self.whole_body_estimate(sample, gait)
+        if not np.all(np.isfinite(raw)):
+            return self._invalid(t, state, "estimate not finite (ill-conditioned configuration)")
+        y = self._filter(t, raw)
+        return TorqueEstimate(t=t, torque=y, valid=True, gait_state=state, raw=raw, forces=np.array(forces))
+
+    def _filter(self, t: float, raw: np.ndarray) -> np.ndarray:
+        dt = t - self._t_prev
+        fc = self.params.lowpass_hz
+        if self._y is None or fc <= 0.0 or not (0.0 < dt <= self.params.max_gap):
+            self._y = raw.copy()
+        else:
+            w = 2.0 * math.pi * dt * fc
+            a = w / (w + 1.0)  # first-order IIR, the CORC form (spec §6)
+            self._y = self._y + a * (raw - self._y)
+        self._t_prev = t
+        return self._y.copy()
+
+
+def estimate_log(model: ExoModel, params: EstimatorParams, samples: Iterable[SensorSample],
+                 gait_params: GaitParams | None = None, gaits: Sequence[GaitEstimate] | None = None) -> np.ndarray:
+    """Apply the estimator offline to logged samples ("the paper's method", spec §9 (b)): returns (N, 5) with NaN
+    rows where no valid estimate exists. The gait state comes from ``gaits`` (one per sample) if given, else from a
+    fresh GaitStateMachine(gait_params) run on the samples' foot forces."""
+    est = InteractionTorqueEstimator(model, params)
+    machine = GaitStateMachine(gait_params) if gaits is None else None
+    rows = []
+    for n, s in enumerate(samples):
+        if gaits is not None:
+            gait = gaits[n]
+        else:
+            try:
+                gait = machine.update(s.t, s.grf_left, s.grf_right)
+            except ValueError:
+                gait = None
+        e = est.update(s, gait)
+        rows.append(e.torque if e.valid else np.full(5, np.nan))
+    return np.array(rows).reshape(-1, 5)
