@@ -11,6 +11,7 @@ from exo_common.samples import SensorSample
 from exo_estimation.core.estimator import (
     EstimatorParams,
     InteractionTorqueEstimator,
+    double_stance_estimate,
     double_stance_system,
     estimate_log,
 )
@@ -184,6 +185,20 @@ def test_double_stance_system_ranks(model):
                                     RNG.uniform(-0.3, 0.3))
         assert np.linalg.matrix_rank(K[:10]) == 7
         assert np.linalg.matrix_rank(K) == 9
+
+
+def test_closed_form_equals_lstsq_of_the_12x9_system(model):
+    """double_stance_estimate solves (19) in closed form: same minimizer as lstsq, also on inconsistent data."""
+    for _ in range(N):
+        q5, v5 = random_q5(), RNG.uniform(-2, 2, 5)  # velocities not respecting the closed chain
+        tj = RNG.uniform(-30, 30, 4)
+        alpha, gamma = RNG.uniform(0, 1), RNG.uniform(-0.5, 0.5)
+        K, m = double_stance_system(model, q5, v5, tj, alpha, gamma)
+        xi = np.linalg.lstsq(K, m, rcond=None)[0]
+        assert np.linalg.norm(K @ xi - m) > 1e-3  # really inconsistent
+        tau, forces = double_stance_estimate(model, q5, v5, tj, alpha, gamma)
+        assert tau == pytest.approx(xi[4:], abs=1e-8)
+        assert forces == pytest.approx(xi[:4], abs=1e-7)
 
 
 def test_gamma_zero_option(model):

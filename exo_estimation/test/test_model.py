@@ -166,6 +166,19 @@ def test_stance_coriolis_matches_lagrange(model, stance):
         assert b == pytest.approx(mdot_v - dT, abs=1e-5)
 
 
+def test_fast_bias_paths_equal_full_terms(model):
+    for _ in range(N_CONFIGS):
+        q5, v5 = random_q5(), random_v5()
+        for stance in ("left", "right"):
+            _, b, g = model.stance_terms(q5, v5, stance)
+            assert model.stance_bias(q5, v5, stance) == pytest.approx(b + g, abs=1e-10)
+            _, b2, g2 = model.simplified_leg_terms(q5, v5, stance, stance == "left")
+            assert model.simplified_leg_bias(q5, v5, stance, stance == "left") == pytest.approx(b2 + g2, abs=1e-10)
+        # fresh model, other call order: no stale cache
+        fresh = ExoModel.from_urdf()
+        assert fresh.stance_bias(q5, v5, "right") == pytest.approx(model.stance_bias(q5, v5, "right"), abs=1e-12)
+
+
 def test_cache_does_not_leak_between_samples(model):
     q1, v1, q2, v2 = random_q5(), random_v5(), random_q5(), random_v5()
     a = model.stance_terms(q1, v1, "left")

@@ -64,17 +64,15 @@ class TorqueEstimate:
 
 def single_stance_estimate(model: ExoModel, q5, v5, tau_joint, stance: str) -> np.ndarray:
     """(15) tau_int = -S' tau_joint + b_i + g_i with the ``stance`` ankle pinned."""
-    _, b, g = model.stance_terms(q5, v5, stance)
-    out = b + g
+    out = model.stance_bias(q5, v5, stance)
     out[1:] -= tau_joint
     return out
 
 
 def double_stance_system(model: ExoModel, q5, v5, tau_joint, alpha: float, gamma: float
                          ) -> tuple[np.ndarray, np.ndarray]:
-    """(19) K (12x9) and m (12) for xi = [F_r,x, F_r,y, F_l,x, F_l,y, tau_int], ratio row corrected (§10 item 2)."""
-    _, b_ls, g_ls = model.stance_terms(q5, v5, "left")
-    _, b_rs, g_rs = model.stance_terms(q5, v5, "right")
+    """(19) K (12x9) and m (12) for xi = [F_r,x, F_r,y, F_l,x, F_l,y, tau_int], ratio row corrected (§10 item 2).
+    The reference form; double_stance_estimate solves the same least-squares problem in closed form."""
     J_r = model.other_ankle_jacobian(q5, "left")    # J_r^(ls)
     J_l = model.other_ankle_jacobian(q5, "right")   # J_l^(rs) = -J_r^(ls)
     K = np.zeros((12, 9))
@@ -87,19 +85,42 @@ def double_stance_system(model: ExoModel, q5, v5, tau_joint, alpha: float, gamma
     K[11, 2] = 1.0               # (18): F_l,x - gamma F_l,y = 0
     K[11, 3] = -gamma
     m = np.zeros(12)
-    m[0:5] = b_ls + g_ls
-    m[0:5][1:] -= tau_joint
-    m[5:10] = b_rs + g_rs
-    m[5:10][1:] -= tau_joint
+    m[0:5] = single_stance_estimate(model, q5, v5, tau_joint, "left")
+    m[5:10] = single_stance_estimate(model, q5, v5, tau_joint, "right")
     return K, m
 
 
 def double_stance_estimate(model: ExoModel, q5, v5, tau_joint, alpha: float, gamma: float
                            ) -> tuple[np.ndarray, np.ndarray]:
-    """(19) by least squares: returns (tau_int (5), [F_r,x, F_r,y, F_l,x, F_l,y])."""
-    K, m = double_stance_system(model, q5, v5, tau_joint, alpha, gamma)
-    xi = np.linalg.lstsq(K, m, rcond=None)[0]
-    return xi[4:9], xi[0:4]
+    """(19) by least squares, in closed form: returns (tau_int (5), [F_r,x, F_r,y, F_l,x, F_l,y]).
+
+    The 12x9 least-squares problem of double_stance_system splits exactly (J_l^(rs) = -J_r^(ls) = -J):
+    for fixed forces the best tau_int is the mean of the two model rows, tau = (m_ls + m_rs - J'(F_r - F_l)) / 2,
+    leaving 1/2 |J' S - (m_ls - m_rs)|^2 + |C F|^2 with S = F_r + F_l. The ratio rows C F = 0 can always be met
+    exactly for a given S (F_l,y = alpha S_y, F_l,x = gamma F_l,y), so S is the 2-unknown least-squares solution
+    of J' S = m_ls - m_rs. Same minimizer as lstsq(K, m) (K has rank 9), a fraction of the cost.
+    """
+    m_ls = single_stance_estimate(model, q5, v5, tau_joint, "left")   # (16) right side
+    m_rs = single_stance_estimate(model, q5, v5, tau_joint, "right")  # (17) right side
+    J = model.other_ankle_jacobian(q5, "left")                          # J_r^(ls)
+    dm = m_ls - m_rs
+    # 2x2 normal equations N S = J dm, solved explicitly (N = J J' is SPD: the legs are never parallel here)
+    n00 = float(J[0] @ J[0])
+    n01 = float(J[0] @ J[1])
+    n11 = float(J[1] @ J[1])
+    r0 = float(J[0] @ dm)
+    r1 = float(J[1] @ dm)
+    det = n00 * n11 - n01 * n01
+    if not det > 1e-12 * max(n00 * n11, 1e-300):
+        raise np.linalg.LinAlgError("double stance with coincident ankles: (19) is singular")
+    s_x = (n11 * r0 - n01 * r1) / det
+    s_y = (n00 * r1 - n01 * r0) / det
+    f_ly = alpha * s_y             # (8) corrected ratio row
+    f_lx = gamma * f_ly            # (18)
+    f_r = np.array([s_x - f_lx, s_y - f_ly])
+    f_l = np.array([f_lx, f_ly])
+    tau = 0.5 * (m_ls + m_rs - J.T @ (f_r - f_l))
+    return tau, np.concatenate((f_r, f_l))
 
 
 def simplified_estimate_terms(model: ExoModel, q5, v5, tau_joint, left_stance: bool, right_stance: bool
@@ -107,10 +128,10 @@ def simplified_estimate_terms(model: ExoModel, q5, v5, tau_joint, left_stance: b
     """(20), sign corrected (§10 item 4): per leg tau = -tau_joint + b + g of its 2R chain; backpack 0."""
     out = np.zeros(5)
     for leg, in_stance in (("left", left_stance), ("right", right_stance)):
-        _, b, g = model.simplified_leg_terms(q5, v5, leg, in_stance)
+        bg = model.simplified_leg_bias(q5, v5, leg, in_stance)
         i, k = LEG_COORDS[leg]
-        out[i] = b[0] + g[0] - tau_joint[i - 1]
-        out[k] = b[1] + g[1] - tau_joint[k - 1]
+        out[i] = bg[0] - tau_joint[i - 1]
+        out[k] = bg[1] - tau_joint[k - 1]
     return out
 
 
@@ -135,10 +156,12 @@ class InteractionTorqueEstimator:
     @staticmethod
     def check_sample(sample: SensorSample) -> str:
         """Empty string when the sample is usable, else the reason."""
-        for name in ("q", "qd", "tau_joint"):
-            if np.shape(getattr(sample, name)) != (4,):
-                return f"{name} must have 4 entries (got shape {np.shape(getattr(sample, name))})"
-        if not sample.is_finite():
+        q, qd, tau = sample.q, sample.qd, sample.tau_joint
+        if not (np.shape(q) == np.shape(qd) == np.shape(tau) == (4,)):
+            return f"q, qd, tau_joint must have 4 entries (got {np.shape(q)}, {np.shape(qd)}, {np.shape(tau)})"
+        # one dot product: finite iff every entry is (NaN and inf propagate); the exact check only on suspicion
+        v = np.concatenate((q, qd, tau, sample.grf_left, sample.grf_right))
+        if not math.isfinite(float(v @ v) + sample.pitch + sample.pitch_rate) and not sample.is_finite():
             return "non-finite sensor value"
         return ""
 
@@ -173,10 +196,13 @@ class InteractionTorqueEstimator:
         if not (math.isfinite(gait.alpha) and math.isfinite(gait.gamma)):
             return self._invalid(t, state, "non-finite alpha/gamma")
         forces = _ZERO4
-        if self.params.use_simplified:
-            raw = self.simplified_estimate(sample, gait)
-        else:
-            raw, forces = self.whole_body_estimate(sample, gait)
+        try:
+            if self.params.use_simplified:
+                raw = self.simplified_estimate(sample, gait)
+            else:
+                raw, forces = self.whole_body_estimate(sample, gait)
+        except np.linalg.LinAlgError as exc:
+            return self._invalid(t, state, f"estimate failed: {exc}")
         if not np.all(np.isfinite(raw)):
             return self._invalid(t, state, "estimate not finite (ill-conditioned configuration)")
         y = self._filter(t, raw)

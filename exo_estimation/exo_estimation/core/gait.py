@@ -17,8 +17,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 # exo_msgs/msg/GaitState.msg constants (kept equal; the node checks them against the message at start-up)
 FLIGHT = 0
 LEFT_STANCE = 1
@@ -136,17 +134,18 @@ class GaitStateMachine:
         Raises GaitInputError (state untouched) on non-finite or malformed input. A time that goes backwards
         (a restarted simulation or bag) resets the machine first.
         """
-        gl = np.asarray(grf_left, dtype=float)
-        gr = np.asarray(grf_right, dtype=float)
-        if gl.shape != (2,) or gr.shape != (2,):
-            raise GaitInputError(f"foot forces must be [x, y] pairs (got shapes {gl.shape}, {gr.shape})")
-        if not (np.all(np.isfinite(gl)) and np.all(np.isfinite(gr)) and math.isfinite(t)):
-            raise GaitInputError(f"non-finite foot force or time (left {gl}, right {gr}, t {t})")
+        try:
+            (flx, fly), (frx, fry) = grf_left, grf_right
+            flx, fly, frx, fry, t = float(flx), float(fly), float(frx), float(fry), float(t)
+        except (TypeError, ValueError) as exc:
+            raise GaitInputError(f"foot forces must be [x, y] pairs of numbers ({exc})") from exc
+        if not math.isfinite(flx + fly + frx + fry + t):
+            raise GaitInputError(f"non-finite foot force or time (left [{flx}, {fly}], right [{frx}, {fry}], t {t})")
         if t < self._t_last:
             self.reset()
         self._t_last = t
         p = self.params
-        f_left, f_right = max(gl[1], 0.0), max(gr[1], 0.0)
+        f_left, f_right = max(fly, 0.0), max(fry, 0.0)
         raw = self.classify(f_left, f_right)
         changed = False
         if self._state is None:
@@ -165,7 +164,7 @@ class GaitStateMachine:
                 alpha = min(max((alpha - p.r_lim) / (1.0 - 2.0 * p.r_lim), 0.0), 1.0)
         else:
             alpha = 0.5
-        gamma = gamma_from_grf(gl, p.gamma_max) if state == DOUBLE_STANCE else 0.0  # (18)
-        return GaitEstimate(t=float(t), state=state, left_stance=left_stance, right_stance=right_stance,
-                            alpha=alpha, gamma=gamma, left_force=float(gl[1]), right_force=float(gr[1]),
-                            time_in_state=float(t - self._t_change), changed=changed)
+        gamma = gamma_from_grf((flx, fly), p.gamma_max) if state == DOUBLE_STANCE else 0.0  # (18)
+        return GaitEstimate(t=t, state=state, left_stance=left_stance, right_stance=right_stance,
+                            alpha=alpha, gamma=gamma, left_force=fly, right_force=fry,
+                            time_in_state=t - self._t_change, changed=changed)

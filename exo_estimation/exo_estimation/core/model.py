@@ -105,6 +105,14 @@ class FlightPass:
     p_right: np.ndarray  # (2,)
 
 
+@dataclass(frozen=True, slots=True)
+class _Kinematics:
+    J_left: np.ndarray
+    J_right: np.ndarray
+    a_left: np.ndarray
+    a_right: np.ndarray
+
+
 def _build(urdf_text: str, lengths: dict[str, tuple[float, float]], keep_mass: tuple[str, ...] | None):
     robot = ET.fromstring(urdf_text)
     for i, leg in enumerate(_LEGS):
@@ -148,6 +156,7 @@ class ExoModel:
         self.rotor_inertia = float(rotor_inertia)
         self.gravity = 9.81
         self.data = self.model.createData()
+        self._pos_data = self.model.createData()
         self._leg_data = {leg: m.createData() for leg, m in self._leg_models.items()}
         self._frames = {leg: self.model.getFrameId(_ANKLE_FRAME.format(leg=leg)) for leg in _LEGS}
         for leg, fid in self._frames.items():
@@ -157,8 +166,12 @@ class ExoModel:
         self._q7 = np.zeros(7)
         self._v7 = np.zeros(7)
         self._zero7 = np.zeros(7)
+        self._acc7 = np.zeros(7)
+        self._leg_q7, self._leg_v7, self._leg_a7 = np.zeros(7), np.zeros(7), np.zeros(7)
         self._cache_key: tuple[bytes, bytes] | None = None
-        self._cache: FlightPass | None = None
+        self._kin_cache: _Kinematics | None = None
+        self._dyn_cache: FlightPass | None = None
+        self._bias_cache: dict[str, np.ndarray] = {}
         self._leg_cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         # T_s = [[-J-hat_s], [I5]] (spec §3.2 item 5), lower block fixed
         self._T = {leg: np.vstack((np.zeros((2, 5)), np.eye(5))) for leg in _LEGS}
@@ -188,39 +201,66 @@ class ExoModel:
         b = pin.nonLinearEffects(m, d, q, v) - g
         return M, b, g
 
-    def _pass(self, q5, v5) -> FlightPass:
+    def _kin(self, q5, v5) -> _Kinematics:
+        """Kinematics at (q5, v5), base at the origin and at rest: ankle Jacobians, positions, drifts (cached)."""
         q5 = np.asarray(q5, dtype=float)
         v5 = np.asarray(v5, dtype=float)
         if q5.shape != (5,) or v5.shape != (5,):
             raise ModelError(f"q5 and v5 must have 5 entries [theta0, LH, LK, RH, RK] (got {q5.shape}, {v5.shape})")
         key = (q5.tobytes(), v5.tobytes())
         if key == self._cache_key:
-            return self._cache
+            return self._kin_cache
         m, d = self.model, self.data
         q, v = self._q7, self._v7
         q[2:] = q5
         v[2:] = v5
-        pin.computeJointJacobians(m, d, q)
-        pin.updateFramePlacements(m, d)
         fl, fr = self._frames["left"], self._frames["right"]
-        Jl = pin.getFrameJacobian(m, d, fl, pin.LOCAL_WORLD_ALIGNED)[:2, 2:].copy()
-        Jr = pin.getFrameJacobian(m, d, fr, pin.LOCAL_WORLD_ALIGNED)[:2, 2:].copy()
-        pl = d.oMf[fl].translation[:2].copy()
-        pr = d.oMf[fr].translation[:2].copy()
-        M = pin.crba(m, d, q)
-        M = 0.5 * (M + M.T)
-        g = pin.computeGeneralizedGravity(m, d, q).copy()
-        b = pin.nonLinearEffects(m, d, q, v) - g
+        lwa = pin.LOCAL_WORLD_ALIGNED
+        # computeFrameJacobian returns a fresh 6x7 array: the views below own their data
+        Jl = pin.computeFrameJacobian(m, d, q, fl, lwa)[:2, 2:]
+        Jr = pin.computeFrameJacobian(m, d, q, fr, lwa)[:2, 2:]
         pin.forwardKinematics(m, d, q, v, self._zero7)
-        al = pin.getFrameClassicalAcceleration(m, d, fl, pin.LOCAL_WORLD_ALIGNED).linear[:2].copy()
-        ar = pin.getFrameClassicalAcceleration(m, d, fr, pin.LOCAL_WORLD_ALIGNED).linear[:2].copy()
-        self._cache = FlightPass(M, b, g, Jl, Jr, al, ar, pl, pr)
+        al = pin.getFrameClassicalAcceleration(m, d, fl, lwa).linear[:2]
+        ar = pin.getFrameClassicalAcceleration(m, d, fr, lwa).linear[:2]
+        self._kin_cache = _Kinematics(Jl, Jr, al, ar)
         self._cache_key = key
-        return self._cache
+        self._dyn_cache = None
+        self._bias_cache = {}
+        return self._kin_cache
+
+    def _pass(self, q5, v5) -> FlightPass:
+        k = self._kin(q5, v5)
+        if self._dyn_cache is None:
+            m, d = self.model, self.data
+            q, v = self._q7, self._v7
+            M = pin.crba(m, d, q)
+            M = 0.5 * (M + M.T)
+            g = pin.computeGeneralizedGravity(m, d, q).copy()
+            b = pin.nonLinearEffects(m, d, q, v) - g
+            pl, pr = self._positions(q5)
+            self._dyn_cache = FlightPass(M, b, g, k.J_left, k.J_right, k.a_left, k.a_right, pl, pr)
+        return self._dyn_cache
 
     def flight_pass(self, q5, v5) -> FlightPass:
         """All flight-model quantities at (q5, v5) with the base at rest (spec §3.2 steps 2-4)."""
         return self._pass(q5, v5)
+
+    def stance_bias(self, q5, v5, stance: str) -> np.ndarray:
+        """b_i + g_i (5) of the ``stance`` model, the fast path of the estimator (15)-(17).
+
+        One RNEA with the base acceleration that keeps the ankle still at q-ddot = 0 gives
+        h = b_fly + g_fly - M_fly[:, :2] a_s, and b_s + g_s = T_s' h (spec §3.2 item 5)."""
+        self._check_leg(stance)
+        k = self._kin(q5, v5)
+        out = self._bias_cache.get(stance)
+        if out is None:
+            J, a = (k.J_left, k.a_left) if stance == "left" else (k.J_right, k.a_right)
+            acc = self._acc7
+            acc[:2] = -a
+            h = pin.rnea(self.model, self.data, self._q7, self._v7, acc)
+            out = h[2:] - J.T @ h[:2]
+            self._bias_cache[stance] = out
+        return out.copy()
 
     # ---------------------------------------------------------------- stance models (1), (29)-(31)
     @staticmethod
@@ -259,8 +299,8 @@ class ExoModel:
         """(2), (16), (17): Jacobian (2x5) of the other ankle's position in the ``stance`` model (spec §3.2 item 6):
         J_r^(ls) = J-hat_r - J-hat_l, J_l^(rs) = J-hat_l - J-hat_r."""
         self._check_leg(stance)
-        fp = self._pass(q5, self._v5_for_jacobian(q5))
-        return fp.J_right - fp.J_left if stance == "left" else fp.J_left - fp.J_right
+        k = self._kin(q5, self._v5_for_jacobian(q5))
+        return k.J_right - k.J_left if stance == "left" else k.J_left - k.J_right
 
     def _v5_for_jacobian(self, q5) -> np.ndarray:
         # Jacobians do not depend on v: reuse the cached pass when q5 matches, else a pass at rest
@@ -270,30 +310,35 @@ class ExoModel:
 
     def ankle_jacobians(self, q5) -> tuple[np.ndarray, np.ndarray]:
         """J-hat_l, J-hat_r (2x5): the theta columns of the flight-model ankle Jacobians (App. D, (39)-(43))."""
-        fp = self._pass(q5, self._v5_for_jacobian(q5))
-        return fp.J_left.copy(), fp.J_right.copy()
+        k = self._kin(q5, self._v5_for_jacobian(q5))
+        return k.J_left.copy(), k.J_right.copy()
+
+    def _positions(self, q5) -> tuple[np.ndarray, np.ndarray]:
+        q5 = np.asarray(q5, dtype=float)
+        if q5.shape != (5,):
+            raise ModelError(f"q5 must have 5 entries [theta0, LH, LK, RH, RK] (got {q5.shape})")
+        q = np.zeros(7)
+        q[2:] = q5
+        d = self._pos_data
+        pin.framesForwardKinematics(self.model, d, q)
+        return (d.oMf[self._frames["left"]].translation[:2].copy(),
+                d.oMf[self._frames["right"]].translation[:2].copy())
 
     def ankle_positions(self, q5, stance: str) -> tuple[np.ndarray, np.ndarray]:
         """(left, right) ankle positions [x, y] in m with the ``stance`` ankle at the origin (world axes)."""
         self._check_leg(stance)
-        fp = self._pass(q5, self._v5_for_jacobian(q5))
-        origin = fp.p_left if stance == "left" else fp.p_right
-        return fp.p_left - origin, fp.p_right - origin
+        pl, pr = self._positions(q5)
+        origin = pl if stance == "left" else pr
+        return pl - origin, pr - origin
 
     def hip_position(self, q5, stance: str) -> np.ndarray:
         """Hip-axis (backpack origin) position [x, y] with the ``stance`` ankle at the origin."""
         self._check_leg(stance)
-        fp = self._pass(q5, self._v5_for_jacobian(q5))
-        return -(fp.p_left if stance == "left" else fp.p_right)
+        pl, pr = self._positions(q5)
+        return -(pl if stance == "left" else pr)
 
     # ---------------------------------------------------------------- simplified per-leg models (10), App. C
-    def simplified_leg_terms(self, q5, v5, leg: str, leg_in_stance: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """App. C (32)-(34): M (2x2), b (2), g (2) of one leg as its own 2R chain (spec §3.2 item 7).
-
-        Only that leg's links have mass and only its two coordinates move (theta0 enters as the gravity reference).
-        Stance leg: its own ankle pinned (inverted 2R chain). Swing leg: the other ankle pinned, so the hip is fixed
-        (a pendulum hanging from the hip).
-        """
+    def _leg_pass(self, q5, v5, leg: str, leg_in_stance: bool, need_mass: bool):
         self._check_leg(leg)
         q5 = np.asarray(q5, dtype=float)
         v5 = np.asarray(v5, dtype=float)
@@ -302,26 +347,42 @@ class ExoModel:
         i, k = LEG_COORDS[leg]
         stance = leg if leg_in_stance else ("right" if leg == "left" else "left")
         m, d = self._leg_models[leg], self._leg_data[leg]
-        q = np.zeros(7)
+        q, v, acc = self._leg_q7, self._leg_v7, self._leg_a7
         q[2:] = q5
-        v = np.zeros(7)
-        v[2 + i] = v5[i]
+        v[:] = 0.0
+        v[2 + i] = v5[i]  # only the leg's own coordinates move (theta0 as the gravity reference only)
         v[2 + k] = v5[k]
         fid = self._frames[stance]
-        pin.computeJointJacobians(m, d, q)
-        J = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)[:2, 2:]
+        Jc = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL_WORLD_ALIGNED)[:2, [2 + i, 2 + k]]
+        pin.forwardKinematics(m, d, q, v, self._zero7)
+        acc[:2] = -pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear[:2]
+        h = pin.rnea(m, d, q, v, acc)  # b + g - M[:, :2] a_s, as in stance_bias
+        idx = [2 + i, 2 + k]
+        bg = h[idx] - Jc.T @ h[:2]
+        if not need_mass:
+            return None, bg, None
+        g = pin.computeGeneralizedGravity(m, d, q)
+        gs = g[idx] - Jc.T @ g[:2]
         M = pin.crba(m, d, q)
         M = 0.5 * (M + M.T)
-        g = pin.computeGeneralizedGravity(m, d, q).copy()
-        b = pin.nonLinearEffects(m, d, q, v) - g
-        pin.forwardKinematics(m, d, q, v, self._zero7)
-        a = pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear[:2]
-        T = np.vstack((-J, np.eye(5)))
-        Ms = T.T @ M @ T
-        bs = T.T @ (b - M[:, :2] @ a)
-        gs = T.T @ g
-        idx = np.array([i, k])
-        return Ms[np.ix_(idx, idx)], bs[idx], gs[idx]
+        Tc = np.zeros((7, 2))  # the leg's two columns of T_s = [[-J-hat_s], [I5]]
+        Tc[:2] = -Jc
+        Tc[2 + i, 0] = 1.0
+        Tc[2 + k, 1] = 1.0
+        return Tc.T @ M @ Tc, bg - gs, gs
+
+    def simplified_leg_terms(self, q5, v5, leg: str, leg_in_stance: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """App. C (32)-(34): M (2x2), b (2), g (2) of one leg as its own 2R chain (spec §3.2 item 7).
+
+        Only that leg's links have mass and only its two coordinates move (theta0 enters as the gravity reference).
+        Stance leg: its own ankle pinned (inverted 2R chain). Swing leg: the other ankle pinned, so the hip is fixed
+        (a pendulum hanging from the hip).
+        """
+        return self._leg_pass(q5, v5, leg, leg_in_stance, True)
+
+    def simplified_leg_bias(self, q5, v5, leg: str, leg_in_stance: bool) -> np.ndarray:
+        """b + g (2) of simplified_leg_terms, the fast path of the estimate (20)."""
+        return self._leg_pass(q5, v5, leg, leg_in_stance, False)[1]
 
     # ---------------------------------------------------------------- actuation
     def rotor_matrix(self) -> np.ndarray:
