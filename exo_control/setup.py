@@ -4,6 +4,10 @@ PACKAGE = "exo_control"
 
 # Executables: `ros2 run exo_control <name>` (installed to install/exo_control/lib/exo_control/<name>).
 CONSOLE_SCRIPTS: list[str] = [
+    "wecc_node = exo_control.nodes.wecc_node:main",
+    "simplified_node = exo_control.nodes.simplified_node:main",
+    "no_drive_node = exo_control.nodes.no_drive_node:main",
+    "haptic_renderer_node = exo_control.nodes.haptic_renderer_node:main",
 ]
 
 setup(

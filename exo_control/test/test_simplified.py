@@ -94,7 +94,7 @@ def test_bad_inputs_zero_and_flight_decays(bad):
     assert cmd.status == "invalid"
     np.testing.assert_array_equal(cmd.torque, 0.0)
     ctrl.update(sample(), LS, np.ones(5), np.zeros(5))
-    fl = [ctrl.update(sample(), GaitView(FLIGHT, False, False, 0.5), np.ones(5), np.zeros(5)) for _ in range(100)]
+    fl = [ctrl.update(sample(), GaitView(FLIGHT, False, False, 0.5), None, np.zeros(5)) for _ in range(100)]
     assert fl[0].status == "fallback" and np.all(np.abs(fl[0].torque) <= np.abs(good.torque) + 1e-12)
     assert np.max(np.abs(fl[-1].torque)) < 0.01 * np.max(np.abs(good.torque))
 

@@ -220,7 +220,7 @@ def test_flight_holds_and_decays_to_zero():
     good = ctrl.update(sample(), LS, np.array([0.0, 4.0, 2.0, -1.0, 1.0]), np.zeros(5))
     assert good.status == "ok" and np.max(np.abs(good.torque)) > 1.0
     fl = GaitView(FLIGHT, False, False, 0.5)
-    cmds = [ctrl.update(sample(), fl, np.zeros(5), np.zeros(5)) for _ in range(200)]
+    cmds = [ctrl.update(sample(), fl, None, np.zeros(5)) for _ in range(200)]  # no estimate in flight
     assert all(c.status == "fallback" and "flight" in c.reason for c in cmds)
     assert np.max(np.abs(cmds[-1].torque)) < 1e-4 * np.max(np.abs(good.torque))
     assert ctrl.counters.flight == 200

@@ -118,6 +118,10 @@ class SimplifiedController:
         reason = vectors if isinstance(vectors, str) else ""
         if not reason and not gait_is_valid(gait):
             reason = "gait state missing or invalid"
+        if not reason and gait.state == FLIGHT:   # §10 item 10: hold the last torque and decay it to zero
+            self._hold_ticks += 1
+            tau = self._last * self._decay ** self._hold_ticks
+            return TorqueCommand(tau, STATUS_FALLBACK, reason="flight (no foot contact): holding, decaying to zero")
         tau_int = finite_vector(tau_int, 5)
         tau_des = finite_vector(tau_int_desired, 5)
         if not reason and tau_int is None:
@@ -130,10 +134,6 @@ class SimplifiedController:
             self._hold_ticks = 0
             return zero_command(reason)
         q5, v5, _ = vectors
-        if gait.state == FLIGHT:
-            self._hold_ticks += 1
-            tau = self._last * self._decay ** self._hold_ticks
-            return TorqueCommand(tau, STATUS_FALLBACK, reason="flight (no foot contact): holding, decaying to zero")
         qd = v5[1:]
         qdd_star = self.virtual_mass.desired_acceleration(int(gait.state), tau_int, tau_des)   # (21)
         demand = np.empty(4)

@@ -302,6 +302,11 @@ class WeccController:
         reason = vectors if isinstance(vectors, str) else ""
         if not reason and not gait_is_valid(gait):
             reason = "gait state missing or invalid"
+        if not reason and gait.state == FLIGHT:
+            # §10 item 10: a fault; the estimator gives no estimate in flight, the last torque decays to zero
+            c.flight += 1
+            bound = torque_bound(vectors[1][1:], p.tau_max, p.p_max, p.eps_v)
+            return self._hold("flight (no foot contact): holding the last torque, decaying to zero", bound)
         tau_int = finite_vector(tau_int, N_Q)
         tau_des = finite_vector(tau_int_desired, N_Q)
         if not reason and tau_int is None:
@@ -317,9 +322,6 @@ class WeccController:
         q5, v5, _ = vectors
         qd = v5[1:]
         bound = torque_bound(qd, p.tau_max, p.p_max, p.eps_v)
-        if gait.state == FLIGHT:
-            c.flight += 1
-            return self._hold("flight (no foot contact): holding the last torque, decaying to zero", bound)
         M, b, g = self.model_terms(q5, v5, gait)
         M = np.asarray(M, dtype=float) + self._rotor
         qdd_star = self.virtual_mass.desired_acceleration(int(gait.state), tau_int, tau_des)   # (21)
