@@ -1,0 +1,382 @@
+"""Emulated drive network (no rclpy): CiA 402 drives and the sensor hub as canopen LocalNodes on a python-can
+bus, so the bridge closes the loop over real CANopen frames.
+
+canopen's LocalNode gives the SDO server, the NMT slave and the heartbeat producer; the glue a drive needs is
+here (ENV.md "CAN"): NMT reset with boot-up, the CiA 402 state machine (cia402.DriveStateMachine), RPDO
+handling and TPDO-on-SYNC from the PDO mapping the master configured by SDO (0x14xx/0x16xx/0x18xx/0x1Axx),
+EMCY, and fault injection for the tests (drive fault with/without EMCY, silence, heartbeat loss, bus errors).
+Joint motion comes from a Plant (plant.py) stepped once per SYNC with the torques the drives apply.
+"""
+
+from __future__ import annotations
+
+import struct
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass
+
+import can
+import canopen
+import numpy as np
+from canopen.objectdictionary import ODVariable
+
+from . import cia402
+from .bridge import (CAN_ERR_BUSOFF, CAN_ERR_CRTL, CAN_ERR_CRTL_ACTIVE, CAN_ERR_CRTL_RX_PASSIVE,
+                     CAN_ERR_CRTL_RX_WARNING, HUB_SCALES, SYNC_COB_ID)
+from .pdo import PDO_NOT_VALID, STRUCT_CODE
+from .plant import Plant
+from .units import JointUnits
+
+
+@dataclass(frozen=True, slots=True)
+class SyncRecord:
+    """What the emulated drives did at one SYNC (for tests and the benchmark)."""
+
+    t: float                    # monotonic time the SYNC was handled
+    applied: np.ndarray         # [Nm] link-side torque applied per joint (0 unless OPERATION ENABLED)
+    states: tuple               # CiA 402 state per drive
+    target_pm: tuple            # target torque 0x6071 per drive as received
+
+
+class _PdoTable:
+    def __init__(self, cob_id: int, trans_type: int, fmt: struct.Struct, keys: list[tuple[int, int]]) -> None:
+        self.cob_id, self.trans_type, self.fmt, self.keys = cob_id, trans_type, fmt, keys
+
+
+class _EmulatedNode:
+    """A LocalNode with NMT reset/boot-up and PDO tables read from its own object dictionary."""
+
+    def __init__(self, node_id: int, eds: str) -> None:
+        self.node_id = node_id
+        self.node = canopen.LocalNode(node_id, canopen.import_od(eds, node_id))
+        self.node.add_read_callback(self._on_read)
+        self.node.add_write_callback(self._on_write)
+        self.values: dict[tuple[int, int], int] = {}
+        self.tpdos: list[_PdoTable] = []
+        self.rpdos: dict[int, _PdoTable] = {}
+        self.silent = False             # sends nothing at all (power or cable lost)
+        self.heartbeat_muted = False
+        self.sync_count = 0
+
+    @property
+    def operational(self) -> bool:
+        return self.node.nmt.state == "OPERATIONAL"
+
+    def _on_read(self, index, subindex, od):
+        return self.values.get((index, subindex))
+
+    def _on_write(self, index, subindex, od, data):
+        return None
+
+    def nmt_command(self, cmd: int) -> None:
+        if cmd in (0x81, 0x82):
+            if cmd == 0x81:
+                self.node.data_store.clear()
+            else:
+                for idx in [i for i in self.node.data_store if 0x1000 <= i < 0x2000]:
+                    del self.node.data_store[idx]
+            self.reset_application()
+            self.node.nmt.stop_heartbeat()
+            self.tpdos, self.rpdos = [], {}
+            if not self.silent:
+                self.node.nmt.send_command(0x81)      # INITIALISING + boot-up frame
+                self.node.nmt.send_command(0x80)      # PRE-OPERATIONAL, heartbeat from 0x1017
+        elif cmd == 0x01:
+            self.build_pdos()
+            self.sync_count = 0
+
+    def reset_application(self) -> None:
+        pass
+
+    def _var(self, index: int, sub: int) -> ODVariable:
+        obj = self.node.object_dictionary[index]
+        return obj if isinstance(obj, ODVariable) else obj[sub]
+
+    def build_pdos(self) -> None:
+        sdo = self.node.sdo
+        od = self.node.object_dictionary
+        self.tpdos, self.rpdos = [], {}
+        for comm_base, map_base, is_tx in ((0x1800, 0x1A00, True), (0x1400, 0x1600, False)):
+            for k in range(4):
+                if comm_base + k not in od:
+                    continue
+                cob = sdo[comm_base + k][1].raw
+                if cob & PDO_NOT_VALID:
+                    continue
+                trans = sdo[comm_base + k][2].raw
+                n = sdo[map_base + k][0].raw
+                keys, codes = [], ""
+                for i in range(1, n + 1):
+                    m = sdo[map_base + k][i].raw
+                    index, sub = m >> 16, (m >> 8) & 0xFF
+                    keys.append((index, sub))
+                    codes += STRUCT_CODE[self._var(index, sub).data_type]
+                table = _PdoTable(cob & 0x7FF, trans, struct.Struct("<" + codes), keys)
+                if is_tx:
+                    self.tpdos.append(table)
+                else:
+                    self.rpdos[table.cob_id] = table
+
+    def tpdo_frames(self) -> list[can.Message]:
+        """The TPDOs due at this SYNC (transmission type n: every n-th SYNC)."""
+        self.sync_count += 1
+        out = []
+        for t in self.tpdos:
+            if 1 <= t.trans_type <= 240 and self.sync_count % t.trans_type == 0:
+                vals = [self.value(k) for k in t.keys]
+                out.append(can.Message(arbitration_id=t.cob_id, data=t.fmt.pack(*vals), is_extended_id=False))
+        return out
+
+    def value(self, key: tuple[int, int]) -> int:
+        v = self.values.get(key)
+        if v is None:
+            v = self._var(*key).decode_raw(self.node.get_data(*key))
+        return int(v)
+
+
+class EmulatedDrive(_EmulatedNode):
+    """A CiA 402 drive in cyclic synchronous torque mode (the parts of a Copley Accelnet the bridge uses)."""
+
+    def __init__(self, joint_index: int, node_id: int, eds: str, units: JointUnits) -> None:
+        super().__init__(node_id, eds)
+        self.joint_index = joint_index
+        self.units = units
+        self.sm = cia402.DriveStateMachine()
+        self.target_pm = 0
+        self.fault_code = 0
+        self.reset_application()
+
+    def reset_application(self) -> None:
+        self.sm.reset()
+        self.target_pm = 0
+        self.fault_code = 0
+        self.values = {(0x6064, 0): 0, (0x606C, 0): 0, (0x6077, 0): 0, (0x2100, 0): 0, (0x603F, 0): 0,
+                       (0x1001, 0): 0}
+
+    def _on_read(self, index, subindex, od):
+        if index == 0x6041:
+            return self.sm.statusword
+        return self.values.get((index, subindex))
+
+    def _on_write(self, index, subindex, od, data):
+        if index == 0x6040:
+            self.sm.controlword(int.from_bytes(data, "little"))
+        elif index == 0x6060:
+            self.node.data_store.setdefault(0x6061, {})[0] = bytes(data)   # mode display follows the mode
+
+    @property
+    def mode(self) -> int:
+        return self.value((0x6061, 0))
+
+    def applied_torque(self) -> float:
+        """Link-side torque the drive applies now: the target, within 0x6072, only when OPERATION ENABLED in
+        cyclic synchronous torque mode."""
+        if not (self.operational and self.sm.torque_enabled and self.mode == cia402.MODE_CYCLIC_SYNC_TORQUE):
+            return 0.0
+        max_pm = self.value((0x6072, 0))
+        pm = max(-max_pm, min(max_pm, self.target_pm))
+        return self.units.torque(pm)
+
+    def update(self, q: float, qd: float, applied: float, gauge: float) -> None:
+        u = self.units
+        self.values[(0x6064, 0)] = u.counts(q)
+        self.values[(0x606C, 0)] = u.velocity_units(qd)
+        self.values[(0x6077, 0)] = u.permille(applied) if applied else 0
+        self.values[(0x2100, 0)] = u.gauge_raw(gauge)
+        self.values[(0x6041, 0)] = self.sm.statusword
+
+    def on_rpdo(self, table: _PdoTable, data: bytes) -> None:
+        for key, v in zip(table.keys, table.fmt.unpack(data)):
+            if key == (0x6040, 0):
+                self.sm.controlword(v)
+            elif key == (0x6071, 0):
+                self.target_pm = v
+            else:
+                self.values[key] = v
+
+
+class EmulatedHub(_EmulatedNode):
+    """The sensor hub: backpack IMU (pitch, pitch rate) and the two foot force sensors."""
+
+    def __init__(self, node_id: int, eds: str, scales: dict | None = None) -> None:
+        super().__init__(node_id, eds)
+        self.scales = dict(HUB_SCALES if scales is None else scales)
+
+    def update(self, pitch: float, pitch_rate: float, left: np.ndarray, right: np.ndarray) -> None:
+        s = self.scales
+
+        def raw(x, k):
+            return int(max(-32768, min(32767, round(x / s[k])))) if np.isfinite(x) else 0
+        self.values[(0x2200, 0)] = raw(pitch, "pitch")
+        self.values[(0x2201, 0)] = raw(pitch_rate, "pitch_rate")
+        self.values[(0x2210, 0)] = raw(left[0], "left_fx")
+        self.values[(0x2211, 0)] = raw(left[1], "left_fy")
+        self.values[(0x2212, 0)] = raw(right[0], "right_fx")
+        self.values[(0x2213, 0)] = raw(right[1], "right_fy")
+
+
+class DriveNetworkEmulator:
+    """Four (or any number of) emulated drives plus an optional sensor hub on one python-can bus."""
+
+    def __init__(self, bus: can.BusABC, drives: list[tuple[int, int, JointUnits]], drive_eds: str, plant: Plant,
+                 rate: float = 500.0, hub_node_id: int = 0, hub_eds: str = "", hub_scales: dict | None = None,
+                 clock=time.monotonic, history: int = 20000) -> None:
+        self.bus = bus
+        self.plant = plant
+        self.dt = 1.0 / rate
+        self.clock = clock
+        self.network = canopen.Network(bus)
+        self.drives = [EmulatedDrive(j, nid, drive_eds, u) for j, nid, u in drives]
+        self.hub = EmulatedHub(hub_node_id, hub_eds, hub_scales) if hub_node_id else None
+        self.nodes: list[_EmulatedNode] = self.drives + ([self.hub] if self.hub else [])
+        for n in self.nodes:
+            self.network.add_node(n.node)
+        self.network.subscribe(0x000, self._on_nmt)
+        self._lock = threading.Lock()
+        self._rpdo_index: dict[int, EmulatedDrive] = {}
+        self.history: deque[SyncRecord] = deque(maxlen=history)
+        self.syncs = 0
+        self._t_last = None
+        self.last_sample = None
+        self.network.listeners.append(_EmuListener(self))
+
+    def start(self) -> "DriveNetworkEmulator":
+        self.network.connect()
+        return self
+
+    def stop(self) -> None:
+        for n in self.nodes:
+            n.node.nmt.stop_heartbeat()
+        if self.network.notifier is not None:
+            self.network.notifier.stop(1.0)
+            self.network.notifier = None
+
+    def drive(self, joint_index: int) -> EmulatedDrive:
+        for d in self.drives:
+            if d.joint_index == joint_index:
+                return d
+        raise KeyError(f"no emulated drive for joint {joint_index}")
+
+    # --- protocol ------------------------------------------------------------------------------------------
+    def _on_nmt(self, can_id, data, timestamp) -> None:
+        if len(data) < 2:
+            return
+        cmd, target = data[0], data[1]
+        with self._lock:
+            for n in self.nodes:
+                if target in (0, n.node_id):
+                    n.nmt_command(cmd)
+            self._rpdo_index = {cob: d for d in self.drives for cob in d.rpdos}
+
+    def _on_frame(self, msg: can.Message) -> None:
+        if msg.is_error_frame:
+            return
+        cid = msg.arbitration_id
+        if cid == SYNC_COB_ID:
+            self._on_sync()
+            return
+        d = self._rpdo_index.get(cid)
+        if d is not None and d.operational and not d.silent:
+            with self._lock:
+                d.on_rpdo(d.rpdos[cid], bytes(msg.data))
+
+    def _on_sync(self) -> None:
+        now = self.clock()
+        frames: list[can.Message] = []
+        with self._lock:
+            dt = self.dt if self._t_last is None else min(4 * self.dt, max(0.25 * self.dt, now - self._t_last))
+            self._t_last = now
+            tau = np.zeros(4)
+            for d in self.drives:
+                tau[d.joint_index] = d.applied_torque()
+            s = self.plant.step(tau, dt)
+            self.last_sample = s
+            for d in self.drives:
+                i = d.joint_index
+                d.update(s.q[i], s.qd[i], tau[i], s.tau_joint[i])
+            if self.hub is not None:
+                self.hub.update(s.pitch, s.pitch_rate, s.grf_left, s.grf_right)
+            self.syncs += 1
+            self.history.append(SyncRecord(now, tau, tuple(d.sm.state for d in self.drives),
+                                           tuple(d.target_pm for d in self.drives)))
+            for n in self.nodes:
+                if n.operational and not n.silent:
+                    frames += n.tpdo_frames()
+        for f in frames:
+            self.bus.send(f)
+
+    # --- fault injection -------------------------------------------------------------------------------------
+    def inject_fault(self, joint_index: int, code: int = 0x2310, emcy: bool = True) -> float:
+        """Drive fault (e.g. 0x2310 continuous over-current): FAULT state, torque off, EMCY unless ``emcy`` is
+        False (then only the statusword tells). Returns the injection time."""
+        d = self.drive(joint_index)
+        with self._lock:
+            t = self.clock()
+            d.sm.fault()
+            d.fault_code = code
+            d.values[(0x603F, 0)] = code
+            d.values[(0x1001, 0)] = 0x01
+        if emcy:
+            d.node.emcy.send(code, 0x01)
+        return t
+
+    def clear_fault(self, joint_index: int) -> None:
+        d = self.drive(joint_index)
+        with self._lock:
+            d.sm.fault_active = False
+            d.values[(0x1001, 0)] = 0
+
+    def silence(self, joint_index: int | None = None, hub: bool = False) -> float:
+        """A node stops sending anything (power or cable lost). Returns the time."""
+        n = self.hub if hub else self.drive(joint_index)
+        with self._lock:
+            t = self.clock()
+            n.silent = True
+            n.node.nmt.stop_heartbeat()
+        return t
+
+    def mute_heartbeat(self, joint_index: int) -> float:
+        """Only the heartbeat stops (PDOs continue): the consumer must notice."""
+        d = self.drive(joint_index)
+        t = self.clock()
+        d.heartbeat_muted = True
+        d.node.nmt.stop_heartbeat()
+        return t
+
+    def restore(self, joint_index: int | None = None, hub: bool = False) -> None:
+        n = self.hub if hub else self.drive(joint_index)
+        with self._lock:
+            n.silent = False
+            n.heartbeat_muted = False
+            period = n.node.sdo[0x1017].raw
+            n.node.nmt.start_heartbeat(period)
+
+    def inject_bus_error(self, kind: str) -> float:
+        """Error frame as SocketCAN reports it: 'warning', 'passive', 'bus_off' or 'active' (recovered)."""
+        if kind == "bus_off":
+            msg = can.Message(arbitration_id=CAN_ERR_BUSOFF, is_error_frame=True, data=bytes(8))
+        else:
+            flag = {"warning": CAN_ERR_CRTL_RX_WARNING, "passive": CAN_ERR_CRTL_RX_PASSIVE,
+                    "active": CAN_ERR_CRTL_ACTIVE}[kind]
+            msg = can.Message(arbitration_id=CAN_ERR_CRTL, is_error_frame=True,
+                              data=bytes([0, flag, 0, 0, 0, 0, 0, 0]))
+        t = self.clock()
+        self.bus.send(msg)
+        return t
+
+    def first_safe_sync(self, after: float, joints=None) -> SyncRecord | None:
+        """First SYNC after ``after`` at which the drives of ``joints`` (default all) apply zero torque."""
+        idx = list(range(4)) if joints is None else list(joints)
+        for rec in list(self.history):
+            if rec.t >= after and all(rec.applied[i] == 0.0 for i in idx):
+                return rec
+        return None
+
+
+class _EmuListener(can.Listener):
+    def __init__(self, emu: DriveNetworkEmulator) -> None:
+        self.emu = emu
+
+    def on_message_received(self, msg: can.Message) -> None:
+        self.emu._on_frame(msg)
