@@ -1,9 +1,17 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "exo_tools"
 
 # Executables: `ros2 run exo_tools <name>` (installed to install/exo_tools/lib/exo_tools/<name>).
 CONSOLE_SCRIPTS: list[str] = [
+    "launch = exo_tools.nodes.launch:cli",
+    "record = exo_tools.nodes.record:main",
+    "play = exo_tools.nodes.play:main",
+    "heartbeat = exo_tools.nodes.heartbeat:main",
+    "bag_info = exo_tools.nodes.bag_info:cli",
+    "bag_recover = exo_tools.nodes.bag_info:recover_cli",
 ]
 
 setup(
@@ -13,6 +21,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/params", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -47,10 +47,12 @@ def installed_executable(package: str, executable: str) -> Path:
         prefix = Path(get_package_prefix(package))
     except PackageNotFoundError as exc:
         raise FileNotFoundError(f"package '{package}' is not installed (did you build and source ros_ws?)") from exc
-    path = prefix / "lib" / package / executable
+    lib = prefix / "lib" / package
+    path = lib / executable
     if not path.exists():
-        have = sorted(p.name for p in (prefix / "lib" / package).glob("*")) if (prefix / "lib" / package).is_dir() else []
-        raise FileNotFoundError(f"no executable '{executable}' in package '{package}' (has: {', '.join(have) or 'none'})")
+        have = sorted(p.name for p in lib.glob("*")) if lib.is_dir() else []
+        raise FileNotFoundError(f"no executable '{executable}' in package '{package}' "
+                                f"(has: {', '.join(have) or 'none'})")
     return path
 
 
@@ -64,13 +66,18 @@ class ManagedProcess:
     required: bool = False
     out: TextIO = sys.stdout
     on_line: Callable[[str, str], None] | None = None
+    cwd: str | None = None
+    sigterm_timeout: float | None = None   # s from SIGINT to SIGTERM (None: the caller's grace)
+    sigkill_timeout: float | None = None   # s from SIGTERM to SIGKILL (None: the caller's term_grace)
     proc: subprocess.Popen | None = field(default=None, init=False)
     lines: list[str] = field(default_factory=list, init=False)
+    stopped_by: str | None = field(default=None, init=False)  # the last signal sent by stop()
     _reader: threading.Thread | None = field(default=None, init=False)
 
     def start(self) -> "ManagedProcess":
         self.proc = subprocess.Popen(self.cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, text=True, bufsize=1, start_new_session=True)
+                                     stdin=subprocess.DEVNULL, text=True, bufsize=1, start_new_session=True,
+                                     cwd=self.cwd, errors="replace")
         self._reader = threading.Thread(target=self._pump, name=f"out-{self.name}", daemon=True)
         self._reader.start()
         return self
@@ -103,16 +110,40 @@ class ManagedProcess:
         """SIGINT, then SIGTERM, then SIGKILL, each to this PID only; returns the exit code."""
         if self.proc is None:
             return None
-        for sig, wait in ((signal.SIGINT, grace), (signal.SIGTERM, term_grace), (signal.SIGKILL, 5.0)):
-            if self.proc.poll() is not None:
+        for step in range(3):
+            if not self.signal_step(step):
                 break
-            try:
-                self.proc.send_signal(sig)
-            except ProcessLookupError:
-                break
+            wait = self._step_wait(step, grace, term_grace)
             deadline = time.monotonic() + wait
             while time.monotonic() < deadline and self.proc.poll() is None:
                 time.sleep(0.02)
+        return self.finish()
+
+    _STEPS = (signal.SIGINT, signal.SIGTERM, signal.SIGKILL)
+
+    def _step_wait(self, step: int, grace: float, term_grace: float) -> float:
+        if step == 0:
+            return grace if self.sigterm_timeout is None else self.sigterm_timeout
+        if step == 1:
+            return term_grace if self.sigkill_timeout is None else self.sigkill_timeout
+        return 5.0
+
+    def signal_step(self, step: int) -> bool:
+        """Send escalation step 0/1/2 (SIGINT/SIGTERM/SIGKILL) to this PID if it still runs; True if sent."""
+        if self.proc is None or self.proc.poll() is not None:
+            return False
+        sig = self._STEPS[step]
+        try:
+            self.proc.send_signal(sig)
+        except ProcessLookupError:
+            return False
+        self.stopped_by = sig.name
+        return True
+
+    def finish(self) -> int | None:
+        """Reap the process and its output reader; returns the exit code."""
+        if self.proc is None:
+            return None
         code = self.proc.wait()
         if self._reader is not None:
             self._reader.join(timeout=2.0)
@@ -141,8 +172,12 @@ class ProcessGroup:
         self.out = out
 
     def start(self, name: str, cmd: list[str], env: dict[str, str] | None = None, required: bool = False,
-              on_line: Callable[[str, str], None] | None = None) -> ManagedProcess:
-        p = ManagedProcess(name, [str(c) for c in cmd], env, required, self.out, on_line)
+              on_line: Callable[[str, str], None] | None = None, *, out: TextIO | None | str = "group",
+              cwd: str | None = None, sigterm_timeout: float | None = None,
+              sigkill_timeout: float | None = None) -> ManagedProcess:
+        """Start one process; ``out`` overrides the group's output stream (None: do not forward lines)."""
+        p = ManagedProcess(name, [str(c) for c in cmd], env, required, self.out if out == "group" else out,
+                           on_line, cwd, sigterm_timeout, sigkill_timeout)
         self.procs.append(p)
         return p.start()
 
@@ -153,12 +188,18 @@ class ProcessGroup:
                 return p
         return None
 
-    def stop_all(self, grace: float = 5.0) -> dict[str, int | None]:
-        """Stop in reverse start order; returns name -> exit code."""
-        codes: dict[str, int | None] = {}
-        for p in reversed(self.procs):
-            codes[p.name] = p.stop(grace=grace)
-        return codes
+    def stop_all(self, grace: float = 5.0, term_grace: float = 3.0) -> dict[str, int | None]:
+        """Stop all at once: SIGINT to every running one, SIGTERM to those still running after their grace,
+        then SIGKILL; each by PID. Returns name -> exit code (in reverse start order)."""
+        procs = list(reversed(self.procs))
+        for step in range(3):
+            sent = [p for p in procs if p.signal_step(step)]
+            if not sent:
+                break
+            deadline = time.monotonic() + max(p._step_wait(step, grace, term_grace) for p in sent)
+            while time.monotonic() < deadline and any(p.poll() is None for p in sent):
+                time.sleep(0.02)
+        return {p.name: p.finish() for p in procs}
 
     def __enter__(self) -> "ProcessGroup":
         return self
