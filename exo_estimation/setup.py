@@ -4,6 +4,8 @@ PACKAGE = "exo_estimation"
 
 # Executables: `ros2 run exo_estimation <name>` (installed to install/exo_estimation/lib/exo_estimation/<name>).
 CONSOLE_SCRIPTS: list[str] = [
+    "gait_state_node = exo_estimation.nodes.gait_state_node:main",
+    "estimator_node = exo_estimation.nodes.estimator_node:main",
 ]
 
 setup(
