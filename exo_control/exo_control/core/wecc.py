@@ -258,15 +258,15 @@ class WeccController:
         if rotor.shape != (N_Q, N_Q):
             raise ValueError(f"model.rotor_matrix() must be 5x5, got {rotor.shape}")
         self._rotor = rotor
-        self._hard = _VirtualMassQP(p, slack=False) if p.velocity_slack != "always" else None
-        self._soft = _VirtualMassQP(p, slack=True) if p.velocity_slack != "off" else None
         self._decay = math.exp(-p.dt / p.fallback_decay_time)
-        self.counters = WeccCounters()
-        self._last_ok = np.zeros(N_TAU)
-        self._hold_ticks = 0
+        self.reset()
 
     def reset(self) -> None:
-        """Forget the history (fallback torque, blended virtual mass, counters). The QP pattern is kept."""
+        """Forget the history: fallback torque, blended virtual mass, counters, and the solver's warm start (the
+        problems are set up afresh, ~0.5 ms, so a trial after reset() repeats bit for bit)."""
+        p = self.params
+        self._hard = _VirtualMassQP(p, slack=False) if p.velocity_slack != "always" else None
+        self._soft = _VirtualMassQP(p, slack=True) if p.velocity_slack != "off" else None
         self.virtual_mass.reset()
         self.counters = WeccCounters()
         self._last_ok = np.zeros(N_TAU)
