@@ -402,10 +402,10 @@ class _Parser:
         name = self.subst(body["name"], ctx) if body.get("name") is not None else None
         cmd: list[str] = [str(path)]
         if body.get("args") is not None:
-            cmd += shlex.split(self.subst(body["args"], ctx))
+            cmd += self._cmdline(body["args"], ctx)
         ros: list[str] = []
         if body.get("ros_args") is not None:
-            ros += shlex.split(self.subst(body["ros_args"], ctx))
+            ros += self._cmdline(body["ros_args"], ctx)
         if name:
             ros += ["-r", f"__node:={name}"]
         ns = ctx.scope.namespace
@@ -456,6 +456,40 @@ class _Parser:
             sigkill_timeout=self._float(body.get("sigkill_timeout", 5.0), "sigkill_timeout", ctx),
             cwd=self.subst(body["cwd"], ctx) if body.get("cwd") is not None else None,
             origin=f"{ctx.file}: {ctx.where}"))
+
+    def _cmdline(self, raw: Any, ctx: "_Ctx") -> list[str]:
+        """Split like a shell; a substitution's result stays one argument (as in ros2 launch)."""
+        text = str(raw)
+        tokens: list[str] = []
+        cur: list[str] = []
+        depth, quote = 0, ""
+        for c in text:
+            if quote:
+                quote = "" if c == quote else quote
+            elif c in "'\"":
+                quote = c
+            elif c == "(" and cur and cur[-1] == "$":
+                depth += 1
+            elif c == ")" and depth:
+                depth -= 1
+            elif c.isspace() and not depth:
+                if cur:
+                    tokens.append("".join(cur))
+                    cur = []
+                continue
+            cur.append(c)
+        if cur:
+            tokens.append("".join(cur))
+        out = []
+        for tok in tokens:
+            if "$(" in tok:
+                out.append(self.subst(tok, ctx))
+            else:
+                try:
+                    out.extend(shlex.split(tok))
+                except ValueError as exc:
+                    raise ctx.error(f"cannot split {text!r}: {exc}") from None
+        return out
 
     def _remaps(self, raw: Any, ctx: "_Ctx") -> list[tuple[str, str]]:
         if raw is None:
