@@ -284,7 +284,7 @@ class WeccController:
     def velocity_bounds(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(27) bounds on the joint accelerations, with q̇ clamped to ±q̇_max so they never invert."""
         p = self.params
-        qd_c = np.clip(qd, -p.qd_max, p.qd_max)
+        qd_c = np.minimum(np.maximum(qd, -p.qd_max), p.qd_max)
         return (-p.qd_max - qd_c) / p.dt, (p.qd_max - qd_c) / p.dt
 
     # -- the tick --------------------------------------------------------------------------------------------
@@ -329,7 +329,7 @@ class WeccController:
         b_eom = -np.asarray(b) - np.asarray(g) + tau_int                                        # (24), §10 item 3
         b_eom[1:] -= tau_f
         lo, hi = self.velocity_bounds(qd)                                                       # (27)
-        if not (np.all(np.isfinite(M)) and np.all(np.isfinite(b_eom))):
+        if not math.isfinite(float(M.sum() + b_eom.sum())):
             c.hold += 1
             return self._hold("model terms not finite", bound)
         iters = 0
@@ -361,7 +361,7 @@ class WeccController:
     def _accept(self, x: np.ndarray, bound: np.ndarray, qdd_star: np.ndarray, iters: int, solve_time: float,
                 status: str, reason: str) -> TorqueCommand:
         tau_qp = x[N_Q:N_Q + N_TAU]
-        tau = np.clip(tau_qp, -bound, bound)   # ADMM meets bounds to eps_abs; make them exact (§4.4 step 8)
+        tau = np.minimum(np.maximum(tau_qp, -bound), bound)   # ADMM meets bounds to eps_abs; make them exact (§4.4 step 8)
         self._last_ok = tau
         self._hold_ticks = 0
         if status == STATUS_OK:
@@ -380,7 +380,7 @@ def _solution(res: QPResult) -> np.ndarray | None:
     if res.status_val not in _SOLVED:
         return None
     x = res.x
-    if x.size < N_Q + N_TAU or not np.all(np.isfinite(x)):
+    if x.size < N_Q + N_TAU or not math.isfinite(float(x.sum())):
         return None
     return x
 
