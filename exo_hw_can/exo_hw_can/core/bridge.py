@@ -32,7 +32,7 @@ from . import cia402
 from .budget import BusBudget, cycle_budget
 from .cia402 import State
 from .pdo import PDO_NOT_VALID, PdoConfigError, PdoLayout
-from .safety import Decision, LastHopSafety, Level
+from .safety import Decision, LastHopSafety
 from .units import JointUnits
 
 NMT_RESET_NODE = 0x81
@@ -83,7 +83,7 @@ class BridgeConfig:
     hub_scales: dict = field(default_factory=lambda: dict(HUB_SCALES))
     heartbeat_period: float = 0.05         # [s] producer heartbeat time written to 0x1017
     heartbeat_timeout: float = 0.15        # [s] consumer: no heartbeat for this long -> fault
-    max_missed_cycles: int = 1             # SYNCs a node may leave unanswered before it counts as lost
+    max_missed_cycles: int = 2             # SYNCs in a row a node may leave unanswered before it counts as lost
     response_wait: float = 0.5             # [periods] a tick waits at most this long for late answers (lets a
                                            # descheduled receive thread catch up before a node counts as silent)
     max_torque: float = 80.0               # [Nm] link side, written to 0x6072 (drive's own limit)
@@ -368,7 +368,8 @@ class CanBridge:
             raise StartupError(f"{d.name} (node {d.node_id}): rated torque 0x6076 = {rated} mNm")
         units = d.units
         if abs(rated / 1e3 - units.rated_torque) > 1e-9:
-            self.log(f"  {d.name}: rated torque from the drive {rated} mNm (config said {units.rated_torque * 1e3:.0f})")
+            self.log(f"  {d.name}: rated torque from the drive {rated} mNm "
+                     f"(config said {units.rated_torque * 1e3:.0f})")
             d.units = JointUnits(units.counts_per_rev, units.gear_ratio, units.velocity_unit, rated / 1e3,
                                  units.gauge_scale, units.direction, units.offset)
         max_pm = min(65535, abs(round(c.max_torque / d.units.nm_per_permille)))
@@ -380,7 +381,8 @@ class CanBridge:
         self._disable_unused_pdos(d, node, "rpdo", 1)
         self.log(f"  {d.name}: CST mode, max torque {max_pm} per mille ({c.max_torque:.0f} Nm link), "
                  f"heartbeat {c.heartbeat_period * 1e3:.0f} ms, TPDOs "
-                 + ", ".join(f"{t.size} B {t.names}" for t in self.tpdos) + f", RPDO {self.rpdo.size} B {self.rpdo.names}")
+                 + ", ".join(f"{t.size} B {t.names}" for t in self.tpdos)
+                 + f", RPDO {self.rpdo.size} B {self.rpdo.names}")
 
     def _configure_hub(self, h: _Node) -> None:
         node = self._remote[h.node_id]

@@ -59,7 +59,8 @@ class BusBudget:
         lines = [f"CAN bus budget at {self.bitrate / 1e3:.0f} kbit/s (worst-case stuffing, 11-bit ids):"]
         for s in self.streams:
             lines.append(f"  {s.name:<28} {s.count:>2} x {s.n_bytes} B ({frame_bits(s.n_bytes):>3} bit) at "
-                         f"{s.rate:7.1f} Hz = {s.frames_per_second:7.0f} frames/s {s.bits_per_second / 1e3:7.1f} kbit/s")
+                         f"{s.rate:7.1f} Hz = {s.frames_per_second:7.0f} frames/s "
+                         f"{s.bits_per_second / 1e3:7.1f} kbit/s")
         lines.append(f"  total {self.frames_per_second:.0f} frames/s, {self.bits_per_second / 1e3:.1f} kbit/s, "
                      f"load {100 * self.load:.1f} %")
         return "\n".join(lines)

@@ -22,8 +22,15 @@ import numpy as np
 from canopen.objectdictionary import ODVariable
 
 from . import cia402
-from .bridge import (CAN_ERR_BUSOFF, CAN_ERR_CRTL, CAN_ERR_CRTL_ACTIVE, CAN_ERR_CRTL_RX_PASSIVE,
-                     CAN_ERR_CRTL_RX_WARNING, HUB_SCALES, SYNC_COB_ID)
+from .bridge import (
+    CAN_ERR_BUSOFF,
+    CAN_ERR_CRTL,
+    CAN_ERR_CRTL_ACTIVE,
+    CAN_ERR_CRTL_RX_PASSIVE,
+    CAN_ERR_CRTL_RX_WARNING,
+    HUB_SCALES,
+    SYNC_COB_ID,
+)
 from .pdo import PDO_NOT_VALID, STRUCT_CODE
 from .plant import Plant
 from .units import JointUnits

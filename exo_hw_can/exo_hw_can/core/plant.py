@@ -81,7 +81,8 @@ def make_plant(kind: str = "auto", dt: float = 0.002, log=print) -> Plant:
             from exo_sim.core.plant import ExoSim  # noqa: PLC0415 (optional peer package)
         except ImportError as exc:
             if kind == "exo_sim":
-                raise RuntimeError(f"plant 'exo_sim' asked for but exo_sim.core.plant.ExoSim is not available: {exc}")
+                raise RuntimeError(f"plant 'exo_sim' asked for but exo_sim.core.plant.ExoSim is not available: "
+                                   f"{exc}") from exc
             log("plant: exo_sim.core.plant.ExoSim not available, using the per-joint inertia + friction model")
             return JointInertiaPlant()
         try:
@@ -97,12 +98,15 @@ def make_plant(kind: str = "auto", dt: float = 0.002, log=print) -> Plant:
 
 
 def _make_exo_sim(cls, dt: float):
-    import inspect
+    """ExoSim(SimConfig(control_rate=...)) at the SYNC rate (the simulator supports 333.33, 500 and 1000 Hz)."""
+    from exo_sim.core.config import SimConfig  # noqa: PLC0415
 
-    params = inspect.signature(cls).parameters
-    for name in ("dt", "control_dt", "period"):
-        if name in params:
-            return cls(**{name: dt})
-    return cls()
+    rate = 1.0 / dt
+    rate = 333.33 if abs(rate - 333.33) < 1.0 else rate
+    sim = cls(SimConfig(control_rate=rate))
+    reset = getattr(sim, "reset", None)
+    if callable(reset):
+        reset()
+    return sim
 
 
