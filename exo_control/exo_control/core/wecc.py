@@ -361,7 +361,8 @@ class WeccController:
     def _accept(self, x: np.ndarray, bound: np.ndarray, qdd_star: np.ndarray, iters: int, solve_time: float,
                 status: str, reason: str) -> TorqueCommand:
         tau_qp = x[N_Q:N_Q + N_TAU]
-        tau = np.minimum(np.maximum(tau_qp, -bound), bound)   # ADMM meets bounds to eps_abs; make them exact (§4.4 step 8)
+        # ADMM meets the bounds to eps_abs; make them exact (the final saturation of §4.4 step 8)
+        tau = np.minimum(np.maximum(tau_qp, -bound), bound)
         self._last_ok = tau
         self._hold_ticks = 0
         if status == STATUS_OK:
