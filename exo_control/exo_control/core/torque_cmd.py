@@ -130,13 +130,15 @@ class VirtualMass:
         self.schedule = schedule
         self.dt = float(dt)
         self._m: np.ndarray | None = None
+        self._single = schedule.target(LEFT_STANCE)
+        self._double = schedule.target(DOUBLE_STANCE)
 
     def reset(self) -> None:
         self._m = None
 
     def diagonal(self, state: int) -> np.ndarray:
         """M_virt for this tick (Table IV column by gait state; blended if configured)."""
-        target = self.schedule.target(state)
+        target = self._double if state == DOUBLE_STANCE else self._single
         if self._m is None or self.schedule.blend_time <= 0.0:
             self._m = target
         else:
