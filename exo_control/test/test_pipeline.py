@@ -1,6 +1,8 @@
 """ControlPipeline: the same objects in the graph's order with the graph's one-tick latency, determinism after
 reset, parameters from the shared YAML files, bad samples."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from exo_common.samples import SensorSample
@@ -10,7 +12,7 @@ from exo_control.core.haptic import HapticParams, HapticRenderer  # noqa: E402
 from exo_control.core.pipeline import ControlPipeline, load_node_params  # noqa: E402
 from exo_control.core.wecc import WeccController, WeccParams  # noqa: E402
 from exo_estimation.core.estimator import EstimatorParams, InteractionTorqueEstimator  # noqa: E402
-from exo_estimation.core.gait import GaitParams, GaitStateMachine  # noqa: E402
+from exo_estimation.core.gait import GaitParams, GaitStateMachine, gamma_from_grf  # noqa: E402
 from exo_estimation.core.model import ExoModel  # noqa: E402
 
 
@@ -72,13 +74,19 @@ def test_pipeline_equals_the_graph_order_with_one_tick_latency(model):
     want = []
     for s in samples:
         gait = gsm.update(s.t, s.grf_left, s.grf_right)
-        e = est.update(s, gait_prev)
+        g_est = gait_prev
+        if g_est is not None:   # estimator_node: state and alpha from the message, gamma from the sample's foot force
+            g_est = dataclasses.replace(g_est, gamma=gamma_from_grf(s.grf_left, 1.0) if g_est.state == 3 else 0.0)
+        e = est.update(s, g_est)
         d = ren.update(s.t, s, gait_prev)
         cmd = ctrl.update(s, gait_prev, est_prev.torque if est_prev is not None and est_prev.valid else None,
                           des_prev)
         want.append(cmd.torque)
         gait_prev, est_prev, des_prev = gait, e, d
     np.testing.assert_array_equal(got, np.array(want))
+    # and the latency matters: without it the result differs (the comparison above can fail)
+    no_delay = ControlPipeline("wecc", model, mode="rendering", gait_latency=0, estimate_latency=0)
+    assert np.max(np.abs(np.array([no_delay.update(s) for s in samples]) - got)) > 1e-3
 
 
 def test_reset_reproduces_the_same_trial(model):

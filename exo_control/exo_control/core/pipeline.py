@@ -4,7 +4,8 @@
 runs, in the graph's order and with the graph's latency:
 
     gait state machine  (gait_state_node, on the foot forces)      gait_k = machine.update(t_k, grf_k)
-    estimator           (estimator_node, on joint_states)          est_k  = estimator.update(sample_k, gait_{k-1})
+    estimator           (estimator_node, on joint_states)          est_k  = estimator.update(sample_k, gait_{k-1}
+                                                                         with γ from sample_k's foot force)
     haptic renderer     (haptic_renderer_node, on joint_states)    des_k  = renderer.update(t_k, sample_k, gait_{k-1})
     controller          (wecc/simplified/no_drive_node, on joint_states)
                         cmd_k = controller.update(sample_k, gait_{k-1}, est_{k-1}, des_{k-1})
@@ -17,6 +18,7 @@ graph trial with the same seed run the same numbers.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from collections import deque
 from dataclasses import fields
@@ -138,6 +140,7 @@ class ControlPipeline:
         self.controller_name = controller_name
         self.model = model
         self.gait_machine = GaitStateMachine(_dataclass_from(GaitParams, params("gait_state")))
+        self._gamma_max = float(params("estimator").get("gamma_max", 1.0))
         self.estimator = InteractionTorqueEstimator(
             model, _dataclass_from(EstimatorParams, estimator_params_for(controller_name, params("estimator"))))
         haptic = params("haptic_renderer")
@@ -166,6 +169,16 @@ class ControlPipeline:
         self.history: dict[str, list] = {k: [] for k in ("t", "gait_state", "tau_int", "tau_int_valid",
                                                           "tau_int_desired", "torque", "status")}
 
+    def _estimator_gait(self, gait: Any, sample: Any) -> Any:
+        """The gait estimate as estimator_node builds it from the (one hop old) gait_state message: state and α
+        from the message, γ (18) recomputed from the left foot force of the sample itself (in DS; 0 otherwise)."""
+        if gait is None or self.estimator.params.gamma_zero:
+            return gait
+        from exo_estimation.core.gait import DOUBLE_STANCE, gamma_from_grf
+
+        gamma = gamma_from_grf(sample.grf_left, self._gamma_max) if gait.state == DOUBLE_STANCE else 0.0
+        return dataclasses.replace(gait, gamma=gamma)
+
     def update(self, sample: Any) -> np.ndarray:
         """One control tick on a SensorSample; returns the joint torque command [4] (zeros on bad inputs)."""
         from exo_estimation.core.gait import GaitInputError
@@ -177,7 +190,7 @@ class ControlPipeline:
             gait = None          # the gait node publishes nothing for a bad foot-force sample
         self._gaits.append(gait)
         gait_seen = self._gaits[0]                                         # what the other nodes have received
-        estimate = self.estimator.update(sample, gait_seen)
+        estimate = self.estimator.update(sample, self._estimator_gait(gait_seen, sample))
         desired = self.renderer.update(t, sample, gait_seen)
         desired = desired if self.renderer.valid else None
         self._inputs.append((estimate, desired))
