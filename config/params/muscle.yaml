@@ -1,7 +1,7 @@
 # FES knee-muscle model of the simulator (exo_sim.core.muscle; hybrid FES spec §7.2 "Muscle model").
 # ROS 2 params-file format for any node that hosts the model (nested keys become muscle.quadriceps.tau_max ...);
 # load it in Python with exo_sim.core.muscle.MuscleParams.from_yaml(path).
-# Total muscle response = stimulator latency + EMD + activation to 90 % ≈ 0.2 s with these defaults: the paper's
+# Total muscle response = stimulator latency + EMD + activation to 90 %: 0.12 s rising, 0.21 s falling: the paper's
 # "100-300 ms" read as the TOTAL response (spec §10: a 100 ms PURE delay alone makes the loop limit-cycle).
 /**:
   ros__parameters:
@@ -12,8 +12,8 @@
       all:                          # every channel
         emd: 0.025                  # [s] electromechanical (pure) delay
         activation_order: 1         # 1 or 2 first-order stages in series
-        tau_rise: 0.075             # [s]
-        tau_fall: 0.100             # [s]
+        tau_rise: 0.040             # [s] (spec §7.2)
+        tau_fall: 0.080             # [s]
         pw_threshold: 50.0          # [us] at current_ref
         pw_saturation: 400.0        # [us]
         recruitment: linear         # linear | sigmoid

@@ -52,8 +52,8 @@ class ChannelParams:
     frequency_constant: float = 20.0  # [Hz] force-frequency relation 1 − exp(−f/f_c), normalised at frequency_ref
     emd: float = 0.025               # [s] electromechanical delay (pure delay, short)
     activation_order: int = 1        # 1: one first-order stage; 2: two stages in series (each with T_a)
-    tau_rise: float = 0.075          # [s] activation time constant while activation rises
-    tau_fall: float = 0.100          # [s] activation time constant while activation falls
+    tau_rise: float = 0.040          # [s] activation time constant while activation rises (spec §7.2)
+    tau_fall: float = 0.080          # [s] activation time constant while activation falls (spec §7.2)
     fl_peak_deg: float = 60.0        # [deg] knee flexion at the force-length optimum (quads 60, hams 30)
     fl_width_deg: float = 50.0       # [deg] Gaussian width of the force-length factor
     fl_floor: float = 0.3            # force-length factor far from the optimum
