@@ -50,9 +50,9 @@ def test_pure_delay_then_activation_and_signs():
     onset = np.flatnonzero(np.abs(tau[:, 0]) > 1e-9)[0]
     assert onset == pytest.approx(52, abs=1)  # latency + EMD, in 1 ms steps
     assert np.all(tau[:, 0] >= 0.0) and np.all(tau[:, 1] <= 0.0)  # quadriceps extend (+), hamstrings flex (−)
-    # first-order activation: 1 − e^{-1} of the final value one tau_rise after the onset
+    # first-order activation: 1 − e^{-1} of the final value one tau_rise (40 ms) after the onset
     final_l = 40.0 * 1.0  # FL = 1 at the quadriceps optimum (60°)
-    assert tau[onset + 75, 0] == pytest.approx(final_l * (1 - math.exp(-1)), rel=0.03)
+    assert tau[onset + 40, 0] == pytest.approx(final_l * (1 - math.exp(-1)), rel=0.03)
     assert tau[-1, 0] == pytest.approx(final_l, rel=0.01)
 
 
