@@ -83,13 +83,26 @@ def qos_to_rclpy(q: Qos, depth: int | None = None) -> QoSProfile:
                       avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions, **kwargs)
 
 
+def init_or_explain(args: list[str] | None) -> bool:
+    """``rclpy.init``; bad ROS arguments (e.g. an unparsable ``-p``) give one clear line instead of a traceback."""
+    from rclpy._rclpy_pybind11 import RCLError
+
+    try:
+        rclpy.init(args=args if args is not None else sys.argv)
+    except RCLError as exc:
+        print(f"[error] invalid ROS arguments: {str(exc).split(', at /')[0]}", file=sys.stderr, flush=True)
+        return False
+    return True
+
+
 def run_until_done(factory: Callable[[], Node], args: list[str] | None = None, period: float = 0.1) -> int:
     """Create the node and spin until it sets ``node.done`` (or Ctrl-C/SIGTERM); returns ``node.exit_code``.
 
     A :class:`NodeExit` from the constructor prints ``[error] ...`` and returns its code, without a traceback.
     The node's ``close()`` (if any) always runs, also on Ctrl-C/SIGTERM.
     """
-    rclpy.init(args=args if args is not None else sys.argv)
+    if not init_or_explain(args):
+        return 2
     node = None
     code = 0
     try:

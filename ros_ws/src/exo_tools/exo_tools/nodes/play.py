@@ -1,7 +1,7 @@
 """``play``: republish a rosbag2 (MCAP) bag with its original timing, as the exact recorded CDR bytes.
 
     ros2 run exo_tools play --ros-args -p bag:=results/bags/trial1 -p rate:=2.0 -p clock:=true \\
-        -p topics:="[/joint_states]" -p remap:="[/joint_states:=/replay/joint_states]"
+        -p topics:="[/joint_states]" -p remap:="['/joint_states:=/replay/joint_states']"
 
 Each topic is published with the QoS it was recorded with (its publishers' offered profiles), so a node
 subscribed to it cannot tell the replay from the live graph. ``clock:=true`` publishes /clock from bag time (and
@@ -26,7 +26,7 @@ from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock
 
 from exo_tools.core.bag import BagError, adapt_qos, bag_summary, read_bag_raw
-from exo_tools.nodes._util import NodeExit, import_msg_type, qos_to_rclpy
+from exo_tools.nodes._util import NodeExit, import_msg_type, init_or_explain, qos_to_rclpy
 
 
 def _abs(name: str) -> str:
@@ -166,7 +166,8 @@ class Player(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args if args is not None else sys.argv)
+    if not init_or_explain(args):
+        sys.exit(2)
     node = None
     code = 0
     spin = None
