@@ -18,7 +18,8 @@ setup(
     zip_safe=True,
     maintainer="exo-stack maintainers",
     maintainer_email="maintainers@exo-stack.org",
-    description="Simulator of the exoskeleton, the human and the FES muscles that replaces the hardware behind the same topics.",
+    description="Simulator of the exoskeleton, the human and the FES muscles that replaces the hardware behind the "
+                "same topics.",
     license="Apache-2.0",
     entry_points={"console_scripts": CONSOLE_SCRIPTS},
 )

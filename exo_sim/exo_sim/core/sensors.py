@@ -1,0 +1,64 @@
+"""Sensor models of the exoskeleton (pure numpy): what the CAN bridge would read from the hardware.
+
+- encoders: joint angle quantized to ``encoder_resolution``; velocity with white noise;
+- backpack IMU: pitch and pitch rate with white noise;
+- strain gauges (WECC spec §1.2, §9.2): link-side torque plus white noise, quantized to the stated resolution
+  (0.3 Nm hip, 0.1 Nm knee);
+- foot forces: the ground reaction force per foot [x, y] with white noise.
+
+Noise comes from the simulator's seeded numpy Generator, drawn in blocks (vectorized, no per-tick RNG call), so a
+seed gives identical samples.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from exo_common.samples import SensorSample
+
+_BLOCK = 2048
+# noise columns: gauge 0-3, joint velocity 4-7, pitch 8, rate 9, grf 10-13
+_NCOL = 14
+
+
+def quantize(x: np.ndarray, resolution: np.ndarray) -> np.ndarray:
+    """Round to the nearest multiple of the resolution (entries with resolution 0 pass through)."""
+    res = np.asarray(resolution, dtype=float)
+    safe = np.where(res > 0.0, res, 1.0)
+    return np.where(res > 0.0, np.round(x / safe) * safe, x)
+
+
+class SensorModel:
+    def __init__(self, cfg) -> None:
+        self.gauge_res = np.asarray(cfg.gauge_resolution, dtype=float)
+        self.enc_res = np.full(4, float(cfg.encoder_resolution))
+        self._std = np.concatenate((np.asarray(cfg.gauge_noise, float), np.full(4, cfg.encoder_velocity_noise),
+                                    [cfg.imu_pitch_noise, cfg.imu_rate_noise], np.full(4, cfg.foot_force_noise)))
+        self._rng = np.random.default_rng(0)
+        self._noise = np.zeros((_BLOCK, _NCOL))
+        self._i = _BLOCK
+
+    def reset(self, rng: np.random.Generator) -> None:
+        self._rng = rng
+        self._i = _BLOCK
+
+    def _row(self) -> np.ndarray:
+        if self._i >= _BLOCK:
+            self._noise = self._rng.standard_normal((_BLOCK, _NCOL)) * self._std
+            self._i = 0
+        row = self._noise[self._i]
+        self._i += 1
+        return row
+
+    def measure(self, t: float, q7: np.ndarray, v7: np.ndarray, tau_link: np.ndarray, grf_l: np.ndarray,
+                grf_r: np.ndarray) -> SensorSample:
+        n = self._row()
+        return SensorSample(
+            t=t,
+            q=quantize(q7[3:7], self.enc_res),
+            qd=v7[3:7] + n[4:8],
+            tau_joint=quantize(tau_link + n[0:4], self.gauge_res),
+            pitch=float(q7[2] + n[8]),
+            pitch_rate=float(v7[2] + n[9]),
+            grf_left=grf_l + n[10:12],
+            grf_right=grf_r + n[12:14],
+        )
