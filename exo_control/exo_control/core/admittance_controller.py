@@ -17,7 +17,7 @@ closed loop (ZOH plant + the same controller + an optional computation delay) fo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.linalg import expm
@@ -161,6 +161,10 @@ class HipAdmittanceRuntime:
             self.tripped_reason = ""
         self.enabled = enabled
         return "enable requested" if enabled else "disable requested"
+
+    def set_ramp_time(self, ramp_time: float) -> None:
+        """Change the enable/disable ramp duration at run time."""
+        self.config = replace(self.config, ramp_time=float(ramp_time))
 
     def trip(self, reason: str) -> None:
         """Immediate zero torque and disable (needs a new enable)."""

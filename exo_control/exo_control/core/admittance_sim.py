@@ -20,7 +20,7 @@ from typing import Callable
 import numpy as np
 from scipy.linalg import expm
 
-from .admittance_controller import AdmittanceShapingController, zoh_plant
+from .admittance_controller import AdmittanceShapingController, HipAdmittanceRuntime, RuntimeConfig, zoh_plant
 from .admittance_model import AdmittanceGains, LegExoParams
 
 
@@ -176,6 +176,27 @@ class OneDofSim:
         else:
             xe[:, 0], xe[:, 1] = th, wh
         return Trace(t, th, wh, xe[:, 0], xe[:, 1], tau_h, te, sat)
+
+
+def decoupled_run(params: LegExoParams, gains: AdmittanceGains, rate: float,
+                  duration: float = 2.0) -> tuple[float, str]:
+    """The arm alone (k_c = b_c = 0, not strapped to a leg) with the runtime enabled after a small push.
+
+    Returns (time of the trip [s], why); the positive feedback makes it diverge (spec §7 safety, §8 item 11)."""
+    free = params.scaled(k_c=0.0, b_c=0.0)
+    Ad, Bd = zoh_plant(free, 1.0 / rate)
+    rt = HipAdmittanceRuntime(gains, RuntimeConfig(rate=rate, ramp_time=0.0, velocity_limit=8.0,
+                                                   torque_limit=6.0))
+    rt.set_enabled(True)
+    x = np.array([0.0, 0.0, 0.01, 0.0])
+    tau = 0.0
+    for k in range(int(duration * rate)):
+        out = rt.step(k / rate, [x[2], x[2]], [x[3], x[3]])
+        if out.state == "tripped":
+            return k / rate, rt.tripped_reason
+        x = Ad @ x + Bd @ np.array([0.0, tau])
+        tau = float(out.torque[0])   # one-sample delay
+    return math.inf, f"no trip; |theta_e| = {abs(x[2]):.3g} rad"
 
 
 def _zoh(A: np.ndarray, B: np.ndarray, Ts: float) -> tuple[np.ndarray, np.ndarray]:
