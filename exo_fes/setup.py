@@ -4,6 +4,9 @@ PACKAGE = "exo_fes"
 
 # Executables: `ros2 run exo_fes <name>` (installed to install/exo_fes/lib/exo_fes/<name>).
 CONSOLE_SCRIPTS: list[str] = [
+    "fes_controller_node = exo_fes.nodes.fes_controller_node:main",
+    "stim_allocator_node = exo_fes.nodes.stim_allocator_node:main",
+    "fes_evaluate = exo_fes.nodes.fes_evaluate:main",
 ]
 
 setup(
