@@ -4,6 +4,8 @@ PACKAGE = "exo_hw_can"
 
 # Executables: `ros2 run exo_hw_can <name>` (installed to install/exo_hw_can/lib/exo_hw_can/<name>).
 CONSOLE_SCRIPTS: list[str] = [
+    "can_bridge_node = exo_hw_can.nodes.can_bridge_node:main",
+    "drive_emulator = exo_hw_can.nodes.drive_emulator:main",
 ]
 
 setup(

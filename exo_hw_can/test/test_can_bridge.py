@@ -95,8 +95,7 @@ def _sdo_requests(frames, node_id):
 def test_startup_sequence_frame_by_frame():
     cfg = default_config(RATE)
     lb = build_loopback(cfg, start=False)
-    sniffer = can.Bus(interface="virtual", channel=lb.buses[0].channel_id if hasattr(lb.buses[0], "channel_id")
-                      else lb.buses[0].channel)
+    sniffer = can.Bus(interface="virtual", channel=lb.buses[0].channel_id)
     frames = []
     stop = threading.Event()
 

@@ -188,6 +188,7 @@ class _Node:
         self.last_heartbeat = -math.inf
         self.booted = False
         self.reset_deadline = -math.inf
+        self.armed = False            # PDO supervision starts at the node's first complete answer
         self.cw = 0                   # last controlword sent
         self.rpdo_count = 0           # RPDOs sent in this cycle
 
@@ -259,6 +260,7 @@ class CanBridge:
         self.operational = False
         self.cycle = 0
         self.t_sync = -math.inf
+        self.t_operational = math.inf
         self.bus_errors = 0
         self.bus_state = "active"
         self._send_failures = 0
@@ -316,6 +318,7 @@ class CanBridge:
                 n.last_frame = now
         self.log("NMT start (operational)")
         self._send(can.Message(arbitration_id=0x000, data=bytes([NMT_START, 0]), is_extended_id=False))
+        self.t_operational = self.clock()
         self.operational = True
         return self.budget
 
@@ -439,13 +442,21 @@ class CanBridge:
             self.on_sample(sample)
 
     def _answered(self) -> bool:
-        return all(d.got == d.full_mask or d.lost for d in self.drives)
+        return all(d.got == d.full_mask or d.lost or not d.armed for d in self.drives)
 
     def _check_responses(self, now: float) -> None:
         c = self.config
         for n in self.nodes:
             allowed = c.max_missed_cycles * (c.hub_every if n is self.hub else 1)
-            if n.got == n.full_mask:
+            if not n.armed:
+                if n.got == n.full_mask:
+                    n.armed = True
+                elif now - self.t_operational > c.boot_timeout and not n.lost:
+                    n.lost = True
+                    self._trip(f"{n.name} (node {n.node_id}) sent no PDOs within {c.boot_timeout} s of NMT start", n)
+            if not n.armed:
+                pass
+            elif n.got == n.full_mask:
                 n.missed = 0
                 if n is self.hub:
                     n.got = 0          # the hub answers every hub_every-th SYNC: count its sets, not cycles

@@ -1,0 +1,53 @@
+# The WECC graph with the CAN bridge and the emulated drive network in place of the simulator node: the same
+# topics (joint_states, imu, foot_force/left|right, joint_torque_cmd, estop, drive_status, safety_state,
+# diagnostics). The bridge runs as its own process and talks CANopen over a loopback TCP relay, as on hardware.
+#   launch exo_config can_sim.launch.yaml [controller:=wecc_node] [can_port:=29536]
+launch:
+  - arg: {name: can_port, default: "29536", description: "TCP port of the emulated CAN bus relay on 127.0.0.1"}
+  - arg: {name: rate, default: "333.33", description: "SYNC / control rate [Hz]"}
+  - arg: {name: can_interface, default: "serial_fast", description: "serial_fast (chunked reads) or serial (python-can's own class; per-byte reads, too slow for 333 Hz on a loaded machine)"}
+  - arg: {name: max_missed_cycles, default: "6", description: "SYNCs without answer before a node counts as lost (emulated network on a shared machine: 6; hardware default 2)"}
+  - arg: {name: controller, default: "wecc_node", description: "exo_control executable driving joint_torque_cmd"}
+  - arg: {name: controller_params, default: "wecc.yaml", description: "its params file in exo_config/params"}
+  - arg: {name: plant, default: "auto", description: "emulator plant: auto (ExoSim if available), simple, exo_sim"}
+  - node:
+      pkg: exo_hw_can
+      exec: drive_emulator
+      name: drive_emulator
+      on_exit: shutdown
+      param:
+        - {from: "$(find-pkg-share exo_config)/params/can_emulator.yaml"}
+        - {name: port, value: "$(var can_port)"}
+        - {name: rate, value: "$(var rate)"}
+        - {name: plant, value: "$(var plant)"}
+  - node:
+      pkg: exo_hw_can
+      exec: can_bridge_node
+      name: can_bridge
+      on_exit: shutdown
+      param:
+        - {from: "$(find-pkg-share exo_config)/params/can_bridge.yaml"}
+        - {name: interface, value: "$(var can_interface)"}
+        - {name: channel, value: "socket://127.0.0.1:$(var can_port)"}
+        - {name: rate, value: "$(var rate)"}
+        - {name: hub_node_id, value: 10}
+        - {name: hub_every, value: 1}
+        - {name: max_missed_cycles, value: "$(var max_missed_cycles)"}
+  - node:
+      pkg: exo_estimation
+      exec: gait_state_node
+      name: gait_state_node
+      param:
+        - {from: "$(find-pkg-share exo_config)/params/gait_state.yaml"}
+  - node:
+      pkg: exo_estimation
+      exec: estimator_node
+      name: estimator_node
+      param:
+        - {from: "$(find-pkg-share exo_config)/params/estimator.yaml"}
+  - node:
+      pkg: exo_control
+      exec: "$(var controller)"
+      name: "$(var controller)"
+      param:
+        - {from: "$(find-pkg-share exo_config)/params/$(var controller_params)"}

@@ -1,0 +1,262 @@
+"""Loopback TCP relay for a CAN bus across processes (no rclpy; ENV.md "CAN": no SocketCAN in this kernel, never
+udp_multicast). Each client is a python-can ``serial`` bus with ``channel='socket://127.0.0.1:PORT'`` (pyserial);
+the relay speaks python-can's serial framing (0xAA, timestamp u32, dlc, id u32 with EFF/RTR/ERR flags, data,
+0xBB), forwards every complete frame from one client to all other clients and to an optional local python-can
+bus (the emulated drive network), and frames from that bus to all clients: a shared CAN segment on 127.0.0.1.
+"""
+
+from __future__ import annotations
+
+import socket
+import struct
+import threading
+
+import can
+
+CAN_EFF_FLAG = 0x80000000
+CAN_RTR_FLAG = 0x40000000
+CAN_ERR_FLAG = 0x20000000
+START, END = 0xAA, 0xBB
+
+
+def encode(msg: can.Message) -> bytes:
+    """python-can serial framing of one message (timestamp field 0: receivers use their own clock)."""
+    arb = msg.arbitration_id & (0x1FFFFFFF if msg.is_extended_id else 0x7FF)
+    if msg.is_extended_id:
+        arb |= CAN_EFF_FLAG
+    if msg.is_error_frame:
+        arb |= CAN_ERR_FLAG
+    if msg.is_remote_frame:
+        arb |= CAN_RTR_FLAG
+    data = bytes(msg.data)
+    return bytes([START]) + b"\x00\x00\x00\x00" + bytes([len(data)]) + struct.pack("<I", arb) + data + bytes([END])
+
+
+class FrameParser:
+    """Incremental parser of the serial framing; resynchronizes on garbage."""
+
+    def __init__(self) -> None:
+        self.buf = bytearray()
+        self.dropped = 0
+
+    def feed(self, chunk: bytes) -> list[bytes]:
+        """Complete raw frames (as encoded, start to end byte) found so far."""
+        self.buf += chunk
+        out = []
+        b = self.buf
+        while True:
+            i = b.find(START)
+            if i < 0:
+                self.dropped += len(b)
+                b.clear()
+                break
+            if i:
+                self.dropped += i
+                del b[:i]
+            if len(b) < 6:
+                break
+            dlc = b[5]
+            if dlc > 8:
+                self.dropped += 1
+                del b[:1]
+                continue
+            n = 11 + dlc
+            if len(b) < n:
+                break
+            if b[n - 1] != END:
+                self.dropped += 1
+                del b[:1]
+                continue
+            out.append(bytes(b[:n]))
+            del b[:n]
+        return out
+
+    @staticmethod
+    def decode(raw: bytes) -> can.Message:
+        dlc = raw[5]
+        arb = struct.unpack_from("<I", raw, 6)[0]
+        ext = bool(arb & CAN_EFF_FLAG)
+        return can.Message(arbitration_id=arb & (0x1FFFFFFF if ext else 0x7FF), is_extended_id=ext,
+                           is_error_frame=bool(arb & CAN_ERR_FLAG), is_remote_frame=bool(arb & CAN_RTR_FLAG),
+                           data=raw[10:10 + dlc], dlc=dlc)
+
+
+class SerialFrameRelay:
+    """TCP server on 127.0.0.1 joining python-can serial-over-socket clients (and a local bus) into one bus."""
+
+    def __init__(self, port: int = 0, bus: can.BusABC | None = None, host: str = "127.0.0.1") -> None:
+        if host not in ("127.0.0.1", "localhost", "::1"):
+            raise ValueError("the relay only listens on the loopback interface")
+        self.bus = bus
+        self._srv = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self._srv.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        self._srv.bind((host, port))
+        self._srv.listen(8)
+        self.port = self._srv.getsockname()[1]
+        self._clients: list[socket.socket] = []
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self.frames = 0
+        self._threads: list[threading.Thread] = []
+
+    def start(self) -> "SerialFrameRelay":
+        self._spawn(self._accept, "relay-accept")
+        if self.bus is not None:
+            self._spawn(self._from_bus, "relay-bus")
+        return self
+
+    def _spawn(self, fn, name, *args) -> None:
+        t = threading.Thread(target=fn, args=args, name=name, daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    def _accept(self) -> None:
+        self._srv.settimeout(0.2)
+        while not self._stop.is_set():
+            try:
+                conn, _ = self._srv.accept()
+            except socket.timeout:
+                continue
+            except OSError:
+                break
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            with self._lock:
+                self._clients.append(conn)
+            self._spawn(self._from_client, "relay-client", conn)
+
+    def _broadcast(self, raw: bytes, source: socket.socket | None) -> None:
+        self.frames += 1
+        with self._lock:
+            clients = [c for c in self._clients if c is not source]
+        for c in clients:
+            try:
+                c.sendall(raw)
+            except OSError:
+                self._drop(c)
+
+    def _drop(self, conn: socket.socket) -> None:
+        with self._lock:
+            if conn in self._clients:
+                self._clients.remove(conn)
+        try:
+            conn.close()
+        except OSError:
+            pass
+
+    def _from_client(self, conn: socket.socket) -> None:
+        parser = FrameParser()
+        conn.settimeout(0.2)
+        while not self._stop.is_set():
+            try:
+                chunk = conn.recv(4096)
+            except socket.timeout:
+                continue
+            except OSError:
+                break
+            if not chunk:
+                break
+            for raw in parser.feed(chunk):
+                self._broadcast(raw, conn)
+                if self.bus is not None:
+                    try:
+                        self.bus.send(FrameParser.decode(raw))
+                    except can.CanError:
+                        pass
+        self._drop(conn)
+
+    def _from_bus(self) -> None:
+        while not self._stop.is_set():
+            try:
+                msg = self.bus.recv(0.2)
+            except can.CanError:
+                break
+            if msg is not None:
+                self._broadcast(encode(msg), None)
+
+    @property
+    def clients(self) -> int:
+        with self._lock:
+            return len(self._clients)
+
+    def stop(self) -> None:
+        self._stop.set()
+        try:
+            self._srv.close()
+        except OSError:
+            pass
+        with self._lock:
+            clients, self._clients = self._clients, []
+        for c in clients:
+            try:
+                c.close()
+            except OSError:
+                pass
+        for t in self._threads:
+            t.join(timeout=1.0)
+
+
+class FastSocketSerialBus(can.BusABC):
+    """The same wire format as python-can's serial bus over ``socket://host:port``, but reading the socket in
+    chunks (pyserial's socket handler makes two system calls per byte, too slow for ~7000 frames/s).
+    Selected with the bridge parameter interface ``serial_fast``; ``serial`` uses python-can's own class."""
+
+    def __init__(self, channel: str, **kwargs) -> None:
+        if not channel.startswith("socket://"):
+            raise can.CanInitializationError(f"serial_fast needs channel socket://127.0.0.1:PORT, got {channel!r}")
+        host, _, port = channel[len("socket://"):].rpartition(":")
+        if host not in ("127.0.0.1", "localhost"):
+            raise can.CanInitializationError("serial_fast only connects to the loopback relay")
+        try:
+            self._sock = socket.create_connection((host, int(port)), timeout=2.0)
+        except OSError as exc:
+            raise can.CanInitializationError(f"cannot connect to the CAN relay at {channel}: {exc}") from exc
+        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._parser = FrameParser()
+        self._pending: list[bytes] = []
+        self._tx = threading.Lock()
+        self.channel_info = f"CAN relay {channel}"
+        super().__init__(channel=channel, **kwargs)
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        try:
+            with self._tx:
+                self._sock.sendall(encode(msg))
+        except OSError as exc:
+            raise can.CanOperationError(f"relay send failed: {exc}") from exc
+
+    def _recv_internal(self, timeout: float | None):
+        if not self._pending:
+            self._sock.settimeout(timeout)
+            try:
+                chunk = self._sock.recv(4096)
+            except socket.timeout:
+                return None, False
+            except OSError as exc:
+                raise can.CanOperationError(f"relay receive failed: {exc}") from exc
+            if not chunk:
+                raise can.CanOperationError("the CAN relay closed the connection")
+            self._pending = self._parser.feed(chunk)
+            if not self._pending:
+                return None, False
+        return FrameParser.decode(self._pending.pop(0)), False
+
+    def shutdown(self) -> None:
+        super().shutdown()
+        try:
+            self._sock.close()
+        except OSError:
+            pass
+
+
+def make_bus(interface: str, channel: str, bitrate: int) -> can.BusABC:
+    """The bridge's bus: python-can ``socketcan`` (the exoskeleton), ``virtual`` (in-process), ``serial`` with
+    ``socket://127.0.0.1:PORT`` (python-can's serial class to the relay) or ``serial_fast`` (same relay)."""
+    if interface == "udp_multicast":
+        raise ValueError("udp_multicast is not allowed (it leaves the loopback interface)")
+    if interface == "serial_fast":
+        return FastSocketSerialBus(channel)
+    if interface == "serial":
+        return can.Bus(interface="serial", channel=channel, timeout=0.05)
+    if interface == "socketcan":
+        return can.Bus(interface="socketcan", channel=channel, bitrate=bitrate)
+    return can.Bus(interface=interface, channel=channel, bitrate=bitrate)
