@@ -156,6 +156,7 @@ def test_adapt_qos():
     assert adapt_qos([tl]).durability == QosDurability.TRANSIENT_LOCAL
     assert adapt_qos([tl, RELIABLE]).durability == QosDurability.VOLATILE
     assert adapt_qos([], depth=7).depth == 7
+    assert adapt_qos([]).reliability == QosReliability.RELIABLE  # none stored: the ROS default
 
 
 def _killed_copy(tmp_path: Path, n: int, extra: int) -> tuple[Path, BagWriter]:

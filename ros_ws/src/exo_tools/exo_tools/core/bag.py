@@ -126,8 +126,9 @@ def register_bag_types(typestore: Any, connections: Iterable[Any]) -> None:
 # --------------------------------------------------------------------------------------------------------------
 # QoS as rosbag2 stores it
 def adapt_qos(profiles: list[Qos], depth: int | None = None) -> Qos:
-    """One profile compatible with all offered ones (rosbag2's rule): reliable/transient-local only if all are."""
-    reliable = bool(profiles) and all(p.reliability == QosReliability.RELIABLE for p in profiles)
+    """One profile compatible with all offered ones (rosbag2's rule): reliable/transient-local only if all are.
+    No profile at all (a bag that stored none) gives the ROS default: reliable, volatile."""
+    reliable = all(p.reliability == QosReliability.RELIABLE for p in profiles)
     transient = bool(profiles) and all(p.durability == QosDurability.TRANSIENT_LOCAL for p in profiles)
     base_depth = max([p.depth for p in profiles if p.depth > 0], default=10)
     return Qos(QosHistory.KEEP_LAST, depth if depth is not None else base_depth,

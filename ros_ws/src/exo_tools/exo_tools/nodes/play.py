@@ -119,7 +119,7 @@ class Player(Node):
         return False
 
     def _publish_clock(self, now: float) -> None:
-        t = self._t0 + int((now - self._start) * self.rate * 1e9)
+        t = self._t0 + max(0, int((now - self._start) * self.rate * 1e9))  # held at the bag start until playing
         self.clock_pub.publish(Clock(clock=Time(sec=t // 10**9, nanosec=t % 10**9)))
         self._next_clock = now + 1.0 / self.clock_hz
 
@@ -139,7 +139,7 @@ class Player(Node):
         self._wait_for_subscribers()
         self._next_clock = 0.0
         self._t0 = self.summary.start_ns
-        self._start = time.monotonic()
+        self._start = time.monotonic() + self.start_delay
         if not self._wait(self.start_delay):
             return self.exit_code
         while True:

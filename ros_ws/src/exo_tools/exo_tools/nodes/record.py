@@ -72,6 +72,7 @@ class Recorder(Node):
             elif topic not in self.wanted:
                 continue
             pubs = self.get_publishers_info_by_topic(topic)
+            self.get_logger().debug(f"discovered {topic} {types} with {len(pubs)} publisher(s)")
             if not pubs:
                 continue  # only subscribers so far: no offered QoS to match yet
             if len(types) > 1:
