@@ -47,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 from exo_common.samples import SensorSample
+from scipy.linalg.lapack import dgesv as _dgesv
 
 from .config import SimConfig, default_urdf_path
 from .gait import ReferenceGait
@@ -71,6 +72,21 @@ _A = np.array([[1, 0, 0, 0, 0],
                [1, 0, 0, 1, 0],
                [1, 0, 0, 1, 1]], dtype=float)
 _A_INV = np.linalg.inv(_A)
+
+
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve a small dense system (1-4 unknowns on the hot path): closed form up to 2x2, LAPACK beyond."""
+    n = b.shape[0]
+    if n == 1:
+        return b / A[0, 0]
+    if n == 2:
+        a, c, d, e = A[0, 0], A[0, 1], A[1, 0], A[1, 1]
+        det = a * e - c * d
+        return np.array([(e * b[0] - c * b[1]) / det, (a * b[1] - d * b[0]) / det])
+    lu, piv, x, info = _dgesv(A, b)
+    if info != 0:
+        raise np.linalg.LinAlgError("singular contact system")
+    return x
 
 
 @dataclass(frozen=True, slots=True)
@@ -175,6 +191,33 @@ class ExoSim:
             self.arm_phys[3:] = self.G
         self.arm_base = self.arm_phys + h * self.B_impl + h * h * self.K_impl
         self._arm = self.arm_base.copy()
+        self._zero2 = np.zeros(2)
+        self._Jall = np.zeros((4, 7))
+        self._P = np.zeros((2, 2))
+        self._lam = np.zeros((2, 2))
+        self._weld_rows = np.eye(7)[:3]
+        self._b4 = np.zeros(4)
+        self._stick_rows = {(True, False): np.array([0, 1]), (False, True): np.array([2, 3]),
+                            (True, True): np.array([0, 1, 2, 3])}
+        # folded per-coordinate vectors of the fast path (7 flight coordinates)
+        self.Kh7 = np.concatenate((np.zeros(2), self.Kh))
+        self.Bh7 = np.concatenate((np.zeros(2), self.Bh))
+        self.hK7 = h * self.K_impl
+        self.c07 = np.concatenate((np.zeros(3), self.c0))
+        self.c17 = np.concatenate((np.zeros(3), self.c1))
+        self.has_friction = bool(np.any(self.c0 > 0.0))
+        self.h_c0_vs = h * self.c0 / self.vs
+        # viscous friction is linear: its implicit part is constant
+        self.arm_base = self.arm_base.copy()
+        if not self.compliant:
+            self.arm_base[3:] += h * self.c1
+        self._arm = self.arm_base.copy()
+        self.model.armature = self._arm
+        self.learn_mask = np.ones(5)
+        if self.passive:
+            self.learn_mask[[2, 4]] = 0.0
+        self.fast = (not self.compliant and not self.cuffs and c.contact_enabled and not c.suspended
+                     and c.contact_stiffness > 0.0)
         self.learn_rate = c.human_learning_rate if c.gait == "walk" else 0.0
         self.learn_bins = int(c.human_learning_bins)
         self._zero5 = np.zeros(5)
@@ -208,6 +251,8 @@ class ExoSim:
             return
         params = muscle_mod.MuscleParams.from_dict(self.config.muscle or {})
         self.muscles = muscle_mod.KneeMuscles(params, self.dt)
+        delays = [params.stimulator_latency + ch.emd for ch in params.channels]
+        self._muscle_delay_ticks = int(math.ceil(max(delays) / self.dt)) + 2
         self.muscle_status = "muscle model exo_sim.core.muscle.KneeMuscles"
 
     # ------------------------------------------------------------------------------------------------------
@@ -238,6 +283,7 @@ class ExoSim:
         self.stim_prev = StimInput.off()
         if self.muscles is not None:
             self.muscles.reset()
+        self._idle_ticks = 0
         self.active = [False, False]
         self.slip = [0, 0]
         self.anchor = np.zeros(2)
@@ -275,7 +321,7 @@ class ExoSim:
         cmd = np.asarray(torque_cmd, dtype=float).reshape(-1)
         if cmd.size != 4:
             raise ValueError(f"ExoSim.step: torque_cmd needs 4 entries (LH, LK, RH, RK), got {cmd.size}")
-        if not np.all(np.isfinite(cmd)):
+        if not math.isfinite(float(cmd @ cmd)):
             raise ValueError(f"ExoSim.step: non-finite torque command {cmd.tolist()}")
         if stim is not None and not isinstance(stim, StimInput):
             raise TypeError("ExoSim.step: stim must be None or a StimInput")
@@ -284,43 +330,44 @@ class ExoSim:
         else:
             applied = cmd
         tau_m = np.clip(applied, -self.tau_max, self.tau_max)
-        if self.fallen and not np.all(np.isfinite(self.q)):
-            return self._last_sample
-        # muscles: one step per control tick at the knee state of the tick start
-        muscle = np.zeros(2)
-        if self.muscles is not None:
-            s = stim if stim is not None else self.stim_prev
-            muscle = np.asarray(self.muscles.step(s.pulse_width, s.current, s.frequency, self.q[[4, 6]],
-                                                  self.v[[4, 6]]), dtype=float)
-            if not np.all(np.isfinite(muscle)):
-                muscle = np.zeros(2)
         if stim is not None:
             self.stim_prev = stim
+        muscle = self._muscle_step(self.stim_prev)
+        # reference and learnt feedforward once per tick (the reference is extrapolated linearly in the substeps)
+        self.gait.sample_into(self.t, self._qr, self._vr)
+        ff = self._feedforward()
         n = self.substeps
+        h = self.h
         acc_h = np.zeros(5)
         acc_int = np.zeros(5)
         acc_f = np.zeros(4)
         acc_link = np.zeros(4)
         acc_grf = np.zeros((2, 2))
-        q_prev, v_prev = self.q.copy(), self.v.copy()
-        for _ in range(n):
-            tau_h, tau_int, tau_f, tau_link, lam = self._substep(tau_m, muscle)
-            acc_h += tau_h
-            acc_int += tau_int
-            acc_f += tau_f
-            acc_link += tau_link
-            acc_grf += lam
+        acc_fb = np.zeros(5)
+        q_prev, v_prev = self.q, self.v
+        if self.fast:
+            acc_fb, acc_f, acc_link = self._substeps_fast(tau_m, muscle, ff, acc_grf, acc_h)
+            acc_int = acc_h
+        else:
+            for k in range(n):
+                tau_h, tau_int, tau_f, tau_link, fb = self._substep(tau_m, muscle, ff, k * h, acc_grf)
+                acc_h += tau_h
+                acc_int += tau_int
+                acc_f += tau_f
+                acc_link += tau_link
+                acc_fb += fb
+        self._learn(acc_fb / n * self.learn_mask)
         self.ticks += 1
         self.t = self.ticks * self.dt
         inv = 1.0 / n
-        grf = acc_grf * (inv / self.h)
-        if not (np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v))):
+        grf = acc_grf * (inv / h)
+        if not math.isfinite(float(self.q @ self.q + self.v @ self.v)):
             # numerical failure: freeze at the last finite state and flag the trial as failed
             self.q, self.v = q_prev, v_prev
             self.fallen = True
             grf[:] = 0.0
         events = 0
-        contact = tuple(self.active)
+        contact = (self.active[0], self.active[1])
         for i in (0, 1):
             if contact[i] and not self.contact_prev[i]:
                 events |= _HS[i]
@@ -338,64 +385,176 @@ class ExoSim:
         return self._last_sample
 
     # ------------------------------------------------------------------------------------------------------
+    def _muscle_step(self, s: StimInput) -> np.ndarray:
+        """One muscle step per control tick at the knee state of the tick start. While no channel has been
+        stimulated for longer than the muscles' delay line and they are at rest, the step is skipped (the model
+        is then exactly at its rest state: zero torque, fatigue recovered)."""
+        if self.muscles is None:
+            return self._zero2
+        stimulating = bool(np.any(s.pulse_width > 0.0) and np.any(s.current > 0.0))
+        if stimulating:
+            self._idle_ticks = 0
+        else:
+            self._idle_ticks += 1
+            at_rest = max(self.muscles.activation) < 1e-12 and float(self.muscles.fatigue.min()) >= 1.0 - 1e-12
+            if at_rest and self._idle_ticks > self._muscle_delay_ticks:
+                return self._zero2
+        tau = np.asarray(self.muscles.step(s.pulse_width, s.current, s.frequency, self.q[[4, 6]], self.v[[4, 6]]),
+                         dtype=float)
+        return tau if math.isfinite(float(tau.sum())) else self._zero2
+
     def _friction(self, vel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(11) with smoothed sign and optional Stribeck stiction; returns (torque, d torque / d velocity)."""
-        x = vel / self.vs
-        th = np.tanh(x)
+        th = np.tanh(vel / self.vs)
         c0 = self.c0
         if self.stiction > 1.0:
             c0 = c0 * (1.0 + (self.stiction - 1.0) * np.exp(-(vel / self.v_stribeck) ** 2))
-        tau = c0 * th + self.c1 * vel
-        slope = c0 * (1.0 - th * th) / self.vs + self.c1
-        return tau, slope
+        return c0 * th + self.c1 * vel, c0 * (1.0 - th * th) / self.vs + self.c1
 
-    def _feedforward(self, fb: np.ndarray) -> np.ndarray:
-        """Feedback-error learning (Kawato): the human's phase-indexed feedforward τ_ff(phase) takes over, per
-        cycle, ``human_learning_rate`` of the feedback torque averaged in each phase bin (circularly smoothed over
-        3 bins). Returns τ_ff at the current phase; ``fb`` is the current feedback torque (5)."""
+    def _feedforward(self) -> np.ndarray:
+        """The human's learnt phase-indexed feedforward τ_ff at the current phase (see ``_learn``)."""
         if self.learn_rate <= 0.0:
             return self._zero5
+        u = self.gait.phase(self.t) * self.learn_bins
+        b = int(u) % self.learn_bins
+        w = u - int(u)
+        tab = self.ff_table
+        return tab[b] + w * (tab[(b + 1) % self.learn_bins] - tab[b])
+
+    def _learn(self, fb: np.ndarray) -> None:
+        """Feedback-error learning (Kawato): per gait cycle, the phase-indexed feedforward takes over
+        ``human_learning_rate`` of the feedback torque averaged in each phase bin (circularly smoothed over 3
+        bins), so the person adapts to the exo they wear and the feedback part shrinks."""
+        if self.learn_rate <= 0.0:
+            return
         nb = self.learn_bins
-        u = self.gait.phase(self.t) * nb
-        b = int(u) % nb
+        b = int(self.gait.phase(self.t) * nb) % nb
         if b != self._bin:
             if self._bin >= 0 and self._bin_n > 0:
                 self._ff_acc[self._bin] = self._bin_sum / self._bin_n
                 self._ff_seen[self._bin] = True
             if b == 0 and self._ff_seen.all():   # one full cycle seen: learn
                 avg = self._ff_acc
-                smooth = (np.roll(avg, 1, axis=0) + avg + np.roll(avg, -1, axis=0)) / 3.0
-                self.ff_table += self.learn_rate * smooth
+                self.ff_table += self.learn_rate * (np.roll(avg, 1, axis=0) + avg + np.roll(avg, -1, axis=0)) / 3.0
                 self._ff_seen[:] = False
             self._bin = b
             self._bin_sum = np.zeros(5)
             self._bin_n = 0
         self._bin_sum += fb
         self._bin_n += 1
-        w = u - int(u)
-        return self.ff_table[b] + w * (self.ff_table[(b + 1) % nb] - self.ff_table[b])
 
-    def _human(self, q: np.ndarray, v: np.ndarray, muscle: np.ndarray) -> np.ndarray:
-        """Human torque on the 5 stance coordinates (torque_source / passive_leg)."""
-        tau = self.Kh * (self._qr[2:] - q[2:]) + self.Bh * (self._vr[2:] - v[2:])
-        tau = tau + self._feedforward(tau)
-        if self.passive:
-            c = self.config
-            lo, hi = c.passive_knee_limits
-            for k in (2, 4):
-                qk, vk = q[k + 2], v[k + 2]
-                t = -c.passive_knee_stiffness * (qk - c.passive_knee_rest_angle) - c.passive_knee_damping * vk
-                if qk < lo:
-                    t += c.passive_knee_stop_stiffness * (lo - qk)
-                elif qk > hi:
-                    t -= c.passive_knee_stop_stiffness * (qk - hi)
-                tau[k] = t + muscle[k // 2 - 1]
-        return tau
+    def _passive_knees(self, q: np.ndarray, v: np.ndarray, muscle: np.ndarray, tau: np.ndarray) -> None:
+        """passive_leg: knee torque = passive elastic + viscous + stop springs + FES muscle (written into tau)."""
+        c = self.config
+        lo, hi = c.passive_knee_limits
+        for k, leg in ((2, 0), (4, 1)):
+            qk, vk = q[k + 2], v[k + 2]
+            t = -c.passive_knee_stiffness * (qk - c.passive_knee_rest_angle) - c.passive_knee_damping * vk
+            if qk < lo:
+                t += c.passive_knee_stop_stiffness * (lo - qk)
+            elif qk > hi:
+                t -= c.passive_knee_stop_stiffness * (qk - hi)
+            tau[k] = t + muscle[leg]
 
-    def _substep(self, tau_m: np.ndarray, muscle: np.ndarray):
+    def _substeps_fast(self, tau_m: np.ndarray, muscle: np.ndarray, ff: np.ndarray, acc_grf: np.ndarray,
+                       acc_h: np.ndarray):
+        """All substeps of one tick for the default plant (rigid transmission, no cuffs, compliant ground).
+
+        Same equations as ``_substep`` + ``_contacts``, arranged for few numpy operations: the human PD terms
+        are folded into per-tick vectors, and while every active contact sticks, the implicit contact step is
+        one pinocchio KKT solve (forwardDynamics: M̃ a + nle = f + Jᵀ λ, J a = −γ − R λ, with a = (v⁺ − v)/h,
+        γ = (J v − b)/h and R the contact compliance). Any slip, release or touch-down is resolved by the
+        general active-set solver. Returns the tick sums of (human feedback torque, friction, link torque)."""
+        model, data, h, n = self.model, self.data, self.h, self.substeps
+        Kh7, Bh7 = self.Kh7, self.Bh7
+        F0 = Kh7 * self._qr + Bh7 * self._vr          # human PD at the tick start, + feedforward
+        F0[2:] += ff
+        F1 = Kh7 * self._vr                            # reference advance within the tick
+        c0 = self.c07
+        fric_acc = np.zeros(7)
+        link_acc = np.zeros(4)
+        Jall = self._Jall
+        frames = self.plant.ankle_frames
+        arm = self._arm
+        for k in range(n):
+            q, v = self.q, self.v
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            Jall[0:2] = pin.getFrameJacobian(model, data, frames[0], pin.LOCAL_WORLD_ALIGNED)[:2]
+            Jall[2:4] = pin.getFrameJacobian(model, data, frames[1], pin.LOCAL_WORLD_ALIGNED)[:2]
+            hum = F0 + (k * h) * F1 - Kh7 * q - Bh7 * v  # human torque as generalized forces (7)
+            if self.passive:
+                self._passive_knees(q, v, muscle, hum[2:])
+            if self.has_friction:
+                th = np.tanh(v / self.vs)
+                fric = c0 * th + self.c17 * v
+                arm[3:] = self.arm_base[3:] + self.h_c0_vs * (1.0 - th[3:] * th[3:])
+                model.armature = arm
+            else:
+                fric = self.c17 * v
+            f = hum - fric - self.hK7 * v
+            f[3:] += tau_m
+            a = self._fast_contacts(q, v, f, acc_grf)
+            if a is None:   # general path for this substep
+                v_free = v + h * pin.aba(model, data, q, v, f)
+                a = (self._contacts(q, v_free, pin.computeMinverse(model, data, q), acc_grf) - v) / h
+            acc_h += hum[2:]
+            fric_acc += fric
+            link_acc -= self.G * a[3:]
+            self.v = v + h * a
+            self.q = q + h * self.v
+        tau_f_sum = fric_acc[3:]
+        link_acc += n * tau_m - tau_f_sum
+        fb_sum = (acc_h - n * ff) * self.learn_mask
+        return fb_sum, tau_f_sum, link_acc
+
+    def _fast_contacts(self, q: np.ndarray, v: np.ndarray, f: np.ndarray, acc_grf: np.ndarray):
+        """KKT step while all active contacts stick; None when the general solver must decide."""
+        model, data, h = self.model, self.data, self.h
+        P = self._P
+        for i in (0, 1):
+            p = data.oMf[self.plant.ankle_frames[i]].translation
+            P[i, 0] = p[0]
+            P[i, 1] = p[1]
+        if self.slip[0] or self.slip[1]:
+            return None
+        for i in (0, 1):
+            if not self.active[i] and P[i, 1] + h * float(self._Jall[2 * i + 1] @ v) <= 0.0:
+                return None  # a touch-down: let the general solver activate it
+        key = (self.active[0], self.active[1])
+        if key == (False, False):
+            return pin.aba(model, data, q, v, f)
+        idx = self._stick_rows[key]
+        b4 = self._b4
+        cg = -self.k_contact * self.c_gain
+        b4[0] = cg * (P[0, 0] - self.anchor[0])
+        b4[1] = cg * P[0, 1]
+        b4[2] = cg * (P[1, 0] - self.anchor[1])
+        b4[3] = cg * P[1, 1]
+        J = self._Jall[idx]
+        gamma = (J @ v - b4[idx]) / h
+        a = pin.forwardDynamics(model, data, q, v, f, J, gamma, self.c_compliance)
+        lam = data.lambda_c
+        r = 0
+        for i in (0, 1):
+            if key[i]:
+                lt, ln = lam[r], lam[r + 1]
+                if ln < 0.0 or abs(lt) > self.mu * ln:
+                    return None
+                r += 2
+        r = 0
+        for i in (0, 1):
+            if key[i]:
+                acc_grf[i, 0] += lam[r] * h
+                acc_grf[i, 1] += lam[r + 1] * h
+                r += 2
+        return a.copy()
+
+    def _substep(self, tau_m: np.ndarray, muscle: np.ndarray, ff: np.ndarray, tk: float, acc_grf: np.ndarray):
         model, data, h = self.model, self.data, self.h
         q, v = self.q, self.v
-        self.gait.sample_into(self.t, self._qr, self._vr)
+        qr = self._qr[2:] + tk * self._vr[2:]
+        vr = self._vr[2:]
         f = np.zeros(7)
         # --- human --------------------------------------------------------------------------------------
         if self.cuffs:
@@ -403,37 +562,34 @@ class ExoSim:
             ad = _A @ v[2:]
             cuff = self.Kc * (self.phi - a) + self.Dc * (self.phid - ad)   # torque of the cuffs on the exo segments
             tau_int = _A.T @ cuff                                           # as generalized forces (5)
-            hq = _A_INV @ self.phi
-            hv = _A_INV @ self.phid
-            tau_h = self.Kh * (self._qr[2:] - hq) + self.Bh * (self._vr[2:] - hv)  # human joint torques
-            tau_h = tau_h + self._feedforward(tau_h)
-            seg = _A_INV.T @ tau_h - cuff
-            self.phid = self.phid + h * seg / self.Ih                       # symplectic Euler
+            fb = self.Kh * (qr - _A_INV @ self.phi) + self.Bh * (vr - _A_INV @ self.phid)
+            tau_h = fb + ff                                                 # human joint torques
+            self.phid = self.phid + h * (_A_INV.T @ tau_h - cuff) / self.Ih  # symplectic Euler
             self.phi = self.phi + h * self.phid
         else:
-            tau_h = self._human(q, v, muscle)
+            fb = self.Kh * (qr - q[2:]) + self.Bh * (vr - v[2:])
+            tau_h = fb + ff
+            if self.passive:
+                self._passive_knees(q, v, muscle, tau_h)
             tau_int = tau_h
-        f[2:] += tau_int
+        f[2:] = tau_int
         # --- drives -------------------------------------------------------------------------------------
         if self.compliant:
             c = self.config
-            tau_s = c.transmission_stiffness * (self.qm - q[3:]) + c.transmission_damping * (self.vm - v[3:])
+            k_t, d_t = c.transmission_stiffness, c.transmission_damping
+            tau_s = k_t * (self.qm - q[3:]) + d_t * (self.vm - v[3:])
             tau_f, slope = self._friction(self.vm)
             # rotor: G v̇m = τ_m − τ_f − τ_s, spring and friction slope implicit in the rotor's own motion
-            den = self.G + h * (slope + c.transmission_damping) + h * h * c.transmission_stiffness
-            self.vm = self.vm + h * (tau_m - tau_f - tau_s - h * c.transmission_stiffness * self.vm
-                                     + h * c.transmission_stiffness * v[3:]) / den
+            den = self.G + h * (slope + d_t) + h * h * k_t
+            self.vm = self.vm + h * (tau_m - tau_f - tau_s - h * k_t * (self.vm - v[3:])) / den
             self.qm = self.qm + h * self.vm
             f[3:] += tau_s
-            arm = self.arm_base
-            tau_drive = tau_s
+            tau_link = tau_s
         else:
             tau_f, slope = self._friction(v[3:])
             f[3:] += tau_m - tau_f
-            arm = self._arm
-            arm[3:] = self.arm_base[3:] + h * slope
-            tau_drive = None
-        model.armature = arm
+            self._arm[3:] = self.arm_base[3:] + h * (slope - self.c1)   # arm_base holds h c1 already
+        model.armature = self._arm
         # --- dynamics -----------------------------------------------------------------------------------
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
@@ -445,126 +601,157 @@ class ExoSim:
             # the rotor's own advance h k vm is added here
             rhs[3:] += h * self.config.transmission_stiffness * self.vm
         v_free = v + h * (minv @ rhs)
-        lam = np.zeros((2, 2))
-        v_new = self._contacts(q, v_free, minv, lam)
-        if tau_drive is None:
+        v_new = self._contacts(q, v_free, minv, acc_grf)
+        if not self.compliant:
             tau_link = tau_m - tau_f - self.G * (v_new[3:] - v[3:]) / h   # gauge: link side (spec §9.2)
-        else:
-            tau_link = tau_drive
         self.v = v_new
         self.q = q + h * v_new
-        self.t += h
-        return tau_h, tau_int, tau_f, tau_link, lam
+        return tau_h, tau_int, tau_f, tau_link, fb
 
     # ------------------------------------------------------------------------------------------------------
-    def _contacts(self, q: np.ndarray, v_free: np.ndarray, minv: np.ndarray, lam_out: np.ndarray) -> np.ndarray:
-        """Velocity-level rigid unilateral contact with Coulomb friction (active set); fills lam_out (impulses)."""
+    def _contacts(self, q: np.ndarray, v_free: np.ndarray, minv: np.ndarray, acc_grf: np.ndarray) -> np.ndarray:
+        """Velocity-level unilateral contact with Coulomb friction (active set); adds the impulses to acc_grf.
+
+        Rows are [tangential x, normal y] per active sticking contact, only the normal row for a sliding one
+        (its impulse column is then n ± μ t). Compliant contact adds the compliance 1 / (h (k h + c)) to the
+        diagonal and the spring target -k p / (k h + c); rigid contact uses a Baumgarte target."""
         cfg = self.config
         h = self.h
-        rows: list[np.ndarray] = []
-        cols: list[np.ndarray] = []
-        bias: list[float] = []
         if cfg.suspended:
-            for k in range(3):
-                e = np.zeros(7)
-                e[k] = 1.0
-                rows.append(e)
-                cols.append(e)
-                bias.append(-self.kappa * (q[k] - self.q_weld[k]) / h)
-        n_weld = len(rows)
-        if not cfg.contact_enabled or cfg.suspended:
-            if not rows:
-                return v_free
-            R = np.array(rows)
+            R = self._weld_rows
             X = minv @ R.T
-            lam = np.linalg.solve(R @ X, np.array(bias) - R @ v_free)
-            return v_free + X @ lam
+            bias = -self.kappa * (q[:3] - self.q_weld) / h
+            return v_free + X @ _solve(R @ X, bias - R @ v_free)
+        if not cfg.contact_enabled:
+            return v_free
         data = self.data
-        J = []
-        P = []
-        for i, fid in enumerate(self.plant.ankle_frames):
-            Ji = pin.getFrameJacobian(self.model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:2]
-            pi = data.oMf[fid].translation
-            J.append(Ji)
-            P.append((pi[0], pi[1]))
-            if not self.active[i] and pi[1] + h * float(Ji[1] @ v_free) <= 0.0:
+        Jall = self._Jall
+        P = self._P
+        for i in (0, 1):
+            fid = self.plant.ankle_frames[i]
+            Jall[2 * i:2 * i + 2] = pin.getFrameJacobian(self.model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:2]
+            p = data.oMf[fid].translation
+            P[i, 0] = p[0]
+            P[i, 1] = p[1]
+            if not self.active[i] and p[1] + h * float(Jall[2 * i + 1] @ v_free) <= 0.0:
                 self.active[i] = True
                 self.slip[i] = 0
-                self.anchor[i] = pi[0] + h * float(Ji[0] @ v_free)
+                self.anchor[i] = p[0] + h * float(Jall[2 * i] @ v_free)
+        mu = self.mu
+        # fast path: only sticking contacts (the common case) with the compliant model
+        if self.k_contact > 0.0 and not (self.slip[0] or self.slip[1]):
+            key = (self.active[0], self.active[1])
+            if key == (False, False):
+                return v_free
+            idx = self._stick_rows[key]
+            anchor = self.anchor
+            cg = -self.k_contact * self.c_gain
+            b4 = self._b4
+            b4[0] = cg * (P[0, 0] - anchor[0])
+            b4[1] = cg * P[0, 1]
+            b4[2] = cg * (P[1, 0] - anchor[1])
+            b4[3] = cg * P[1, 1]
+            R = Jall[idx]
+            X = minv @ R.T
+            A = R @ X
+            A.flat[::idx.size + 1] += self.c_compliance
+            lam = _solve(A, b4[idx] - R @ v_free)
+            ok = True
+            r = 0
+            for i in (0, 1):
+                if key[i]:
+                    lt, ln = lam[r], lam[r + 1]
+                    if ln < 0.0 or abs(lt) > mu * ln:
+                        ok = False
+                    r += 2
+            if ok:
+                v_new = v_free + X @ lam
+                r = 0
+                for i in (0, 1):
+                    if key[i]:
+                        acc_grf[i, 0] += lam[r]
+                        acc_grf[i, 1] += lam[r + 1]
+                        r += 2
+                return v_new
         for _ in range(8):
-            rows_c = list(rows)
-            cols_c = list(cols)
-            bias_c = list(bias)
-            layout = []
+            idx: list[int] = []
+            bias: list[float] = []
+            sliding = False
             for i in (0, 1):
                 if not self.active[i]:
                     continue
-                Jt, Jn = J[i][0], J[i][1]
-                py = P[i][1]
-                if self.k_contact > 0.0:   # implicit spring-damper: target velocity + compliance (see __doc__)
+                px, py = P[i, 0], P[i, 1]
+                if self.k_contact > 0.0:   # implicit spring-damper: spring target (compliance on the diagonal)
                     bias_n = -self.k_contact * py * self.c_gain
-                    bias_t = -self.k_contact * (P[i][0] - self.anchor[i]) * self.c_gain
+                    bias_t = -self.k_contact * (px - self.anchor[i]) * self.c_gain
                 else:                      # rigid: Baumgarte correction of the position error
                     bias_n = -(self.kappa if py < 0.0 else 1.0) * py / h
-                    bias_t = -self.kappa * (P[i][0] - self.anchor[i]) / h
+                    bias_t = -self.kappa * (px - self.anchor[i]) / h
                 if self.slip[i] == 0:
-                    rows_c += [Jt, Jn]
-                    cols_c += [Jt, Jn]
-                    bias_c += [bias_t, bias_n]
-                    layout.append((i, 2))
+                    idx += [2 * i, 2 * i + 1]
+                    bias += [bias_t, bias_n]
                 else:
-                    rows_c.append(Jn)
-                    cols_c.append(Jn + self.slip[i] * self.mu * Jt)
-                    bias_c.append(bias_n)
-                    layout.append((i, 1))
-            if not rows_c:
+                    idx.append(2 * i + 1)
+                    bias.append(bias_n)
+                    sliding = True
+            if not idx:
                 return v_free
-            R = np.array(rows_c)
-            W = np.array(cols_c)
+            R = Jall[idx]
+            if sliding:
+                W = R.copy()
+                r = 0
+                for i in (0, 1):
+                    if self.active[i]:
+                        if self.slip[i] != 0:
+                            W[r] += self.slip[i] * mu * Jall[2 * i]
+                            r += 1
+                        else:
+                            r += 2
+            else:
+                W = R
             X = minv @ W.T
             A = R @ X
             if self.k_contact > 0.0:
-                A[n_weld:, n_weld:] += np.eye(A.shape[0] - n_weld) * self.c_compliance
-            lam = np.linalg.solve(A, np.array(bias_c) - R @ v_free)
+                A.flat[::len(idx) + 1] += self.c_compliance
+            lam = _solve(A, np.array(bias) - R @ v_free)
             v_new = v_free + X @ lam
-            # active-set checks
-            k = n_weld
-            worst, worst_i = 0.0, -1
-            change = False
-            for i, nrow in layout:
-                if nrow == 2:
-                    lt, ln = lam[k], lam[k + 1]
-                else:
-                    ln = lam[k]
-                    lt = self.slip[i] * self.mu * ln
-                k += nrow
-                if ln < worst:
-                    worst, worst_i = ln, i
+            # active-set checks: unilateral normal impulse, Coulomb cone, sliding direction
+            r = 0
+            worst, worst_i, change = 0.0, -1, False
+            out = self._lam
+            for i in (0, 1):
+                if not self.active[i]:
                     continue
-                if nrow == 2 and abs(lt) > self.mu * ln:
-                    self.slip[i] = 1 if lt > 0 else -1
-                    change = True
-                elif nrow == 1:
-                    vt = float(J[i][0] @ v_new)
-                    if vt * self.slip[i] > 1e-9:  # friction would push along the sliding direction: stick again
-                        self.slip[i] = 0
-                        self.anchor[i] = P[i][0]
+                if self.slip[i] == 0:
+                    lt, ln = lam[r], lam[r + 1]
+                    r += 2
+                    if ln < worst:
+                        worst, worst_i = ln, i
+                    elif abs(lt) > mu * ln:
+                        self.slip[i] = 1 if lt > 0 else -1
                         change = True
+                else:
+                    ln = lam[r]
+                    lt = self.slip[i] * mu * ln
+                    r += 1
+                    if ln < worst:
+                        worst, worst_i = ln, i
+                    elif float(Jall[2 * i] @ v_new) * self.slip[i] > 1e-9:  # friction along the sliding: stick
+                        self.slip[i] = 0
+                        self.anchor[i] = P[i, 0]
+                        change = True
+                out[i, 0], out[i, 1] = lt, ln
             if worst_i >= 0:
                 self.active[worst_i] = False
                 self.slip[worst_i] = 0
                 continue
             if change:
                 continue
-            k = n_weld
-            for i, nrow in layout:
-                if nrow == 2:
-                    lam_out[i, 0], lam_out[i, 1] = lam[k], lam[k + 1]
-                else:
-                    lam_out[i, 1] = lam[k]
-                    lam_out[i, 0] = self.slip[i] * self.mu * lam[k]
-                    self.anchor[i] = P[i][0] + h * float(J[i][0] @ v_new)
-                k += nrow
+            for i in (0, 1):
+                if self.active[i]:
+                    acc_grf[i] += out[i]
+                    if self.slip[i] != 0:
+                        self.anchor[i] = P[i, 0] + h * float(Jall[2 * i] @ v_new)
             return v_new
         raise RuntimeError("contact active set did not converge in 8 iterations")
 
