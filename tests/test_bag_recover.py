@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import time
 
 import pytest
 from rclpy.qos import QoSProfile
@@ -55,3 +56,22 @@ def test_sigkilled_recorder_is_recovered_up_to_the_last_chunk(tmp_path, graph, g
     assert n_js >= len(beats) // 2
     via_mcap = [m for m in read_ros2_messages(str(bag / "killed.mcap")) if m.channel.topic == "/heartbeat"]
     assert [m.ros_msg.data for m in via_mcap] == beats
+
+
+def test_sigterm_closes_a_complete_bag(tmp_path, graph, graph_env, tool):
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "termed"
+    rec = graph.start("record", [tool("record"), "--ros-args", "-p", f"output:={bag}", "-p", "topics:=[heartbeat]"],
+                      graph_env)
+    hb = graph.start("heartbeat", [tool("heartbeat"), "--ros-args", "-p", "rate_hz:=50.0"], graph_env)
+    assert rec.wait_for_line("recording /heartbeat", 20), "\n".join(rec.lines)
+    time.sleep(0.5)
+    rec.proc.send_signal(signal.SIGTERM)
+    assert rec.proc.wait(timeout=10) == 0, "\n".join(rec.lines)
+    hb.stop()
+    closed = next(ln for ln in rec.lines if "bag closed" in ln)
+    with Reader(bag) as reader:  # metadata.yaml + a .mcap with its summary and footer
+        n = sum(1 for _ in reader.messages())
+        assert reader.message_count == n > 0
+    assert f"({n} messages;" in closed
