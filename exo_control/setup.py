@@ -8,6 +8,7 @@ CONSOLE_SCRIPTS: list[str] = [
     "simplified_node = exo_control.nodes.simplified_node:main",
     "no_drive_node = exo_control.nodes.no_drive_node:main",
     "haptic_renderer_node = exo_control.nodes.haptic_renderer_node:main",
+    "hot_path = exo_control.nodes.hot_path:main",
     "admittance_node = exo_control.nodes.admittance_node:main",
     "admittance_synthesize = exo_control.tools.admittance_synthesize:main",
     "admittance_sim_1dof = exo_control.tools.admittance_sim_1dof:main",
