@@ -253,6 +253,7 @@ def start_point(params: LegExoParams, settings: DesignSettings, ev: "_Evaluator 
         lo, hi = settings.omega_l0_bounds
         cands = [np.array((params.k_e, params.b_e, f * params.I_e, min(max(w, lo), hi)), dtype=float)
                  for f in (1.0, 0.5, 0.25, 0.1, 0.0) for w in (50.0, hi)]
+        cands.append(np.array((0.0, 0.0, 0.0, min(max(50.0, lo), hi))))   # the unpowered exo
     for x in cands:
         if ev.objective(x, 0.0) < _BARRIER:
             return x
