@@ -188,3 +188,9 @@ def test_muscles_act_at_the_knee_in_passive_leg_mode():
     tr = sim.truth
     assert np.all(tr.muscle_torque > 1.0)                   # quadriceps extend the knees (+)
     assert tr.interaction_torque[2] == pytest.approx(tr.human_torque[2])
+
+
+def test_params_file_holds_the_defaults():
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[2] / "config/params/sim.yaml"
+    assert SimConfig.from_yaml(path) == SimConfig()
