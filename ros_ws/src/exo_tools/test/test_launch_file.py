@@ -9,7 +9,6 @@ import pytest
 import yaml
 from exo_tools.core.launch_file import (
     LaunchFileError,
-    default_share_finder,
     find_launch_file,
     parse_launch_args,
     parse_launch_file,
@@ -221,20 +220,30 @@ def test_parse_launch_args_and_find_file(tmp_path):
 
 
 def test_repository_launch_files_parse(tmp_path):
-    """Every launch file under config/launch parses against the installed shares (executables are not run)."""
-    pytest.importorskip("ament_index_python")
-    try:
-        default_share_finder("exo_tools")
-    except FileNotFoundError:
-        pytest.skip("workspace not built/sourced")
-    root = Path(__file__).resolve().parents[4] / "config" / "launch"
-    files = sorted(root.glob("*.yaml"))
+    """Every launch file under config/launch parses against the source tree (executables are not run):
+    exo_config's share is config/ itself, exo_tools' params/ is ros_ws/src/exo_tools/config/."""
+    root = Path(__file__).resolve().parents[4]
+    (tmp_path / "exo_tools").mkdir()
+    (tmp_path / "exo_tools" / "params").symlink_to(root / "ros_ws" / "src" / "exo_tools" / "config")
+
+    def source_share(pkg: str) -> Path:
+        if pkg == "exo_config":
+            return root / "config"
+        if pkg == "exo_tools":
+            return tmp_path / "exo_tools"
+        if (root / pkg / "package.xml").exists():
+            return root / pkg
+        raise FileNotFoundError(f"package '{pkg}' is not in the source tree")
+
+    files = sorted((root / "config" / "launch").glob("*.yaml"))
     assert any(f.name == "test_graph.launch.yaml" for f in files)
     for f in files:
-        args = {"bag": str(tmp_path / "b")}
+        args = {}
         doc = yaml.safe_load(f.read_text())
         for e in doc["launch"]:
             if "arg" in e and e["arg"].get("default") is None:
-                args.setdefault(e["arg"]["name"], "1")
-        plan = parse_launch_file(f, args, resolver=resolver, params_dir=tmp_path)
+                args[e["arg"]["name"]] = str(tmp_path / "value")
+        plan = parse_launch_file(f, args, resolver=resolver, share_finder=source_share, prefix_finder=source_share,
+                                 params_dir=tmp_path)
+        assert plan.nodes, f
         plan.cleanup()
