@@ -24,7 +24,7 @@ from exo_tools.core.runner import LaunchRunner
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    ap = argparse.ArgumentParser(prog="launch", description=__doc__.split("\n\n")[0],
+    ap = argparse.ArgumentParser(prog="launch", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("target", nargs="+", help="<file> or <package> <file>, then name:=value launch arguments")
     ap.add_argument("--show-args", action="store_true", help="list the launch file's arguments and exit")
