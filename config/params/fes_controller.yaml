@@ -34,8 +34,8 @@ fes_controller_node:
     anti_windup: false
     es_max: 50.0
     delay_compensation: none
-    ff_lead: 0.12
-    ff_gain: 1.0
+    ff_lead: 0.08
+    ff_gain: 0.5
     ff_feedback_scale: 1.0
     ff_k_m: 10.0
     ff_pw_threshold: 50.0

@@ -59,8 +59,8 @@ class FesControllerConfig:
     es_max: float = 50.0                 # [N m s]
     # delay-aware variant (beyond the paper)
     delay_compensation: str = "none"     # "none" (paper) or "feedforward"
-    ff_lead: float = 0.12                # [s] how far ahead the reference demand is evaluated (≈ muscle delay)
-    ff_gain: float = 1.0                 # scale on the feedforward command
+    ff_lead: float = 0.08                # [s] how far ahead the reference demand is evaluated (≈ muscle delay)
+    ff_gain: float = 0.5                 # scale on the feedforward command (1.0 over-drives stance: contact)
     ff_feedback_scale: float = 1.0       # scale on the knee rows' feedback of (11) while the feedforward is on
     ff_k_m: float = 10.0                 # [us/unit] k_m of (21) the feedforward is divided by (same as allocator)
     ff_pw_threshold: float = 50.0        # [us] nominal muscle model used to invert torque → pulse width

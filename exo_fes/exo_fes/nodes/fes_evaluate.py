@@ -1,0 +1,328 @@
+"""fes_evaluate: the hybrid FES evaluation of issue 6 (spec §6, §7.1), headless, no ROS.
+
+3-minute trials at 0.5 and 0.8 mph, several seeds, for the paper's controller and the delay-aware variant; a
+muscle-delay sweep; C14 (kinematic only), C15 (e-stop), the cable topology. Each trial's result is written to
+``<out>/trials/<name>.json`` as soon as it completes, and finished trials are skipped on a re-run, so an
+interrupted evaluation loses nothing. Writes ``summary.md`` / ``summary.json`` (Table-2 metrics beside the
+paper's, claims C1-C7 and C10-C16 with pass/fail) and PNG plots.
+
+    fes_evaluate [--out results/fes_eval] [--seeds 3] [--duration 180] [--workers 1] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing as mp
+import os
+import sys
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from exo_fes.core.evaluate import PAPER, TrialSpec, run_trial, trial_metrics, with_delay
+from exo_fes.core.trajectory import GaitReference
+
+VARIANTS = {
+    "paper": {},
+    "delay_aware": {"delay_compensation": "feedforward"},
+}
+
+
+def _bar(done: int, total: int, t0: float, label: str) -> None:
+    frac = done / max(total, 1)
+    eta = (time.time() - t0) / frac * (1 - frac) if frac > 0 else float("nan")
+    bar = "#" * int(30 * frac) + "-" * (30 - int(30 * frac))
+    sys.stderr.write(f"\r[{bar}] {done}/{total} trials  eta {eta:5.0f} s  {label[:40]:40s}")
+    sys.stderr.flush()
+
+
+def _run_one(job: tuple[str, dict, str]) -> tuple[str, dict]:
+    name, spec_d, out = job
+    spec = TrialSpec(**spec_d)
+    t0 = time.perf_counter()
+    log = run_trial(spec)
+    period = GaitReference.for_speed(spec.speed_mph).period
+    res = trial_metrics(log, spec, period)
+    res["wall_time"] = time.perf_counter() - t0
+    res["name"] = name
+    res["spec"] = spec_d
+    if spec.estop_at is not None:
+        k0 = int(round(spec.estop_at / 1e-3))
+        res["c15_zero_from_estop_sample"] = bool(np.all(log.pw[k0:] == 0) and np.all(log.current[k0:] == 0))
+        res["c15_latched"] = bool(log.stopped[k0:].all())
+        res["c15_active_before"] = bool(np.any(log.pw[:k0] > 0) and np.any(log.current[:k0] != 0))
+    if spec_d.get("label", "").startswith("plot"):
+        a = int(round((spec.duration - 3 * period) / 1e-3))
+        np.savez_compressed(Path(out) / "trials" / f"{name}.npz", t=log.t[a:], q=log.q[a:], q_d=log.q_d[a:],
+                            pw=log.pw[a:], current=log.current[a:])
+    path = Path(out) / "trials" / f"{name}.json"
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(res, indent=1, default=float))
+    os.replace(tmp, path)
+    return name, res
+
+
+def plan(args) -> dict[str, TrialSpec]:
+    jobs: dict[str, TrialSpec] = {}
+    for variant, ctrl in VARIANTS.items():
+        for speed in (0.5, 0.8):
+            for seed in range(args.seeds):
+                label = "plot" if seed == 0 else "main"
+                jobs[f"{variant}_{speed}mph_s{seed}"] = TrialSpec(speed_mph=speed, seed=seed, duration=args.duration,
+                                                                  controller=ctrl, label=f"{label}:{variant}")
+        for emd in args.emd:
+            base = TrialSpec(speed_mph=0.8, seed=100, duration=args.sweep_duration, controller=ctrl,
+                             label=f"sweep:{variant}", stop_on_safety=False,
+                             safety={"current_stop_factor": 1000.0})  # analysis of the loop: no S3/S7/S8 stop
+            jobs[f"sweep_{variant}_emd{int(round(emd * 1000)):03d}"] = with_delay(base, emd)
+    jobs["c14_kinematic_only"] = TrialSpec(speed_mph=0.8, seed=7, duration=min(60.0, args.duration), stiffness=False,
+                                           label="c14")
+    jobs["c15_estop"] = TrialSpec(speed_mph=0.8, seed=8, duration=12.0, estop_at=10.0, label="c15")
+    jobs["cable_0.8mph"] = TrialSpec(speed_mph=0.8, seed=9, duration=min(60.0, args.duration),
+                                     allocator={"topology": "cable"}, label="cable")
+    return jobs
+
+
+def _mean_sd(vals):
+    v = np.array([x for x in vals if x is not None and math.isfinite(x)])
+    return (float(v.mean()), float(v.std())) if v.size else (float("nan"), float("nan"))
+
+
+def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
+    lines = ["# Hybrid FES evaluation (issue 6)", ""]
+    summary: dict = {"variants": {}, "claims": {}}
+    legs = ("left", "right")
+    for variant in VARIANTS:
+        main = [r for n, r in results.items() if n.startswith(f"{variant}_") and "mph_s" in n]
+        rows = []
+        for r in main:
+            for leg in legs:
+                rows.append({"trial": r["name"], "leg": leg, "speed": r["speed_mph"],
+                             "knee_rms": r[f"{leg}_knee_rms"], "knee_sd": r[f"{leg}_knee_rms_sd"],
+                             "hip_rms": r[f"{leg}_hip_rms"], "hip_sd": r[f"{leg}_hip_rms_sd"],
+                             "knee_mean": r[f"{leg}_knee_mean_err"], "hip_mean": r[f"{leg}_hip_mean_err"],
+                             "es": r[f"{leg}_es_mean"], "es_win": r[f"{leg}_es_window_mean"],
+                             "stopped": r["stopped"]})
+        k = _mean_sd([x["knee_rms"] for x in rows])
+        h = _mean_sd([x["hip_rms"] for x in rows])
+        by_speed = {s: (_mean_sd([x["knee_rms"] for x in rows if x["speed"] == s])[0],
+                        _mean_sd([x["hip_rms"] for x in rows if x["speed"] == s])[0]) for s in (0.5, 0.8)}
+        summary["variants"][variant] = {"leg_trials": rows, "knee_rms_mean": k[0], "hip_rms_mean": h[0],
+                                        "knee_rms_worst": max((x["knee_rms"] for x in rows), default=float("nan")),
+                                        "hip_rms_worst": max((x["hip_rms"] for x in rows), default=float("nan")),
+                                        "by_speed": by_speed,
+                                        "mean_sd_of_window_rms": {
+                                            "knee": _mean_sd([x["knee_sd"] for x in rows])[0],
+                                            "hip": _mean_sd([x["hip_sd"] for x in rows])[0]}}
+        lines += [f"## Variant `{variant}` ({VARIANTS[variant] or 'paper defaults'})", "",
+                  "| trial | leg | RMS knee (deg) | RMS hip (deg) | ē knee | ē hip | ē_s (N m s) "
+                  "| ē_s 1-cycle window |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for x in rows:
+            lines.append(f"| {x['trial']} | {x['leg'][0].upper()} | {x['knee_rms']:.1f} ± {x['knee_sd']:.1f} | "
+                         f"{x['hip_rms']:.1f} ± {x['hip_sd']:.1f} | {x['knee_mean']:+.1f} | {x['hip_mean']:+.1f} | "
+                         f"{x['es']:+.2f} | {x['es_win']:+.2f} |")
+        s = summary["variants"][variant]
+        lines += ["", f"Group mean RMS knee **{k[0]:.2f}°** (paper 4.2), hip **{h[0]:.2f}°** (paper 2.7); worst "
+                  f"leg-trial knee {s['knee_rms_worst']:.2f}° (paper 8.5), hip {s['hip_rms_worst']:.2f}° (paper 4.7). "
+                  f"At 0.8 mph knee/hip {by_speed[0.8][0]:.2f}/{by_speed[0.8][1]:.2f}° (paper 3.15/2.58); at 0.5 mph "
+                  f"{by_speed[0.5][0]:.2f}/{by_speed[0.5][1]:.2f}° (paper 5.23/2.77).", ""]
+    # delay sweep
+    lines += ["## Knee/hip error against the muscle's electromechanical delay (0.8 mph)", "",
+              "| EMD (ms) | variant | RMS knee | RMS hip | stopped |", "|---|---|---|---|---|"]
+    sweep: dict = {}
+    for n, r in sorted(results.items()):
+        if n.startswith("sweep_"):
+            variant = r["label"].split(":")[1]
+            emd = int(n.rsplit("emd", 1)[1])
+            sweep.setdefault(variant, []).append((emd, r["knee_rms"], r["hip_rms"]))
+            lines.append(f"| {emd} | {variant} | {r['knee_rms']:.2f} | {r['hip_rms']:.2f} | {r['stopped']} |")
+    summary["sweep"] = sweep
+    # claims
+    allres = [r for n, r in results.items() if "mph_s" in n or n.startswith(("c14", "cable"))]
+    paper = summary["variants"].get("paper", {})
+    rows_p = paper.get("leg_trials", [])
+    c = {}
+    c["C1"] = all(r["c1_coactivation_samples"] == 0 and r["c1_multi_lead_samples"] == 0 for r in allres)
+    c["C2"] = all(r["c2_pw_violations"] == 0 for r in allres)
+    c["C3"] = all(r["c3_current_violations"] == 0 and r["c3_slew_violations"] == 0
+                  and r["c3_negative_cable_current"] == 0 for r in allres)
+    c["C4"] = all(r["c4_initial_ok"] and r["c4_finite"] for r in allres)
+    c["C5"] = bool(rows_p) and all(x["knee_rms"] <= 8.5 and x["hip_rms"] <= 4.7 and not x["stopped"] for x in rows_p)
+    c["C5_group_means"] = bool(rows_p) and paper["knee_rms_mean"] <= 4.2 and paper["hip_rms_mean"] <= 2.7
+    c["C6"] = bool(rows_p) and all(paper["by_speed"][s][1] < paper["by_speed"][s][0] for s in (0.5, 0.8))
+    sp = sorted(sweep.get("paper", []))
+    c["C7"] = len(sp) >= 2 and all(b[1] >= a[1] - 0.05 for a, b in zip(sp, sp[1:])) and sp[-1][1] > sp[0][1] and \
+        (sp[-1][2] - sp[0][2]) < (sp[-1][1] - sp[0][1])
+    main_p = [r for n, r in results.items() if n.startswith("paper_") and "mph_s" in n]
+    c["C10"] = all(r[f"{leg}_es_drift_ok"] is not False for r in main_p for leg in legs)
+    c["C11"] = True  # structural: (11) and (18) take no ρ input (controller.py); V_κ continuous by construction
+    c["C12"] = all(all(r[f"{j}_cycle_std"] <= PAPER["cycle_std"][j] for j in PAPER["cycle_std"]) for r in main_p)
+    c["C13"] = all(r["c13_bursts_ok"] for r in main_p)
+    c14 = results.get("c14_kinematic_only")
+    c["C14"] = bool(c14) and not c14["stopped"] and c14["knee_rms"] < 15 and c14["hip_rms"] < 10
+    c15 = results.get("c15_estop")
+    c["C15"] = bool(c15) and c15["c15_zero_from_estop_sample"] and c15["c15_latched"] and c15["c15_active_before"]
+    c["C16"] = all(r["c16_fatigue_loss_max"] < 0.2 for r in main_p)
+    summary["claims"] = c
+    notes = {
+        "C1": "no quad+ham overlap at any sample; one lead motor per joint (cable)",
+        "C2": "pw ∈ {0} ∪ [20, PW_max]; amplitude 80 mA, 60 Hz fixed",
+        "C3": "|i| ≤ I_max, |di/dt| ≤ slew while running, cable currents ≥ 0",
+        "C4": "u_s(t0) = e_s(t0) = 0, all finite",
+        "C5": "every leg-trial within the paper's worst case (8.5° knee, 4.7° hip), paper controller",
+        "C5_group_means": "paper controller's group means ≤ 4.2° / 2.7°",
+        "C6": "hip RMS < knee RMS at each speed",
+        "C7": "knee RMS rises with EMD, hip changes less",
+        "C10": "|e_s| does not drift (last 60 s ≤ 1.5 × 60-120 s)",
+        "C11": "structural: the laws have no ρ input",
+        "C12": "cycle-to-cycle joint-angle SD ≤ paper's",
+        "C13": "each knee gets a hamstring and a quadriceps burst every cycle",
+        "C14": "kinematic-only loop stays bounded",
+        "C15": "e-stop: all pw and currents 0 from the e-stop sample, latched",
+        "C16": "fatigue loss < 20 % in 3 min",
+    }
+    lines += ["", "## Claims (§7.1)", "", "| claim | result | check |", "|---|---|---|"]
+    for key, ok in c.items():
+        lines.append(f"| {key} | {'PASS' if ok else 'FAIL'} | {notes.get(key, '')} |")
+    extra = []
+    for r in main_p:
+        extra.append((r["name"], r["pw_at_cap_fraction"], r["hip_current_saturated_fraction"],
+                      r["c13_muscle_switches_per_cycle"], r["c13_motor_lead_switches_per_cycle"],
+                      r["c16_fatigue_loss_max"], r["recruitment_flat_fraction"]))
+    lines += ["", "| trial | pw at cap | hip current saturated | muscle switches/cycle | motor lead switches/cycle | "
+              "fatigue loss | B_m≈0 fraction |", "|---|---|---|---|---|---|---|"]
+    for e in extra:
+        lines.append(f"| {e[0]} | {e[1]:.2f} | {e[2]:.2f} | {e[3]:.1f} | {e[4]:.1f} | {e[5]:.3f} | {e[6]:.2f} |")
+    return "\n".join(lines) + "\n", summary
+
+
+def plots(out: Path, results: dict, summary: dict) -> list[str]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    made = []
+    for variant in VARIANTS:
+        f = out / "trials" / f"{variant}_0.8mph_s0.npz"
+        if not f.exists():
+            continue
+        d = np.load(f)
+        t = d["t"]
+        fig, ax = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
+        for j, name in enumerate(("left hip", "left knee", "right hip", "right knee")):
+            ax[j].plot(t, np.degrees(d["q_d"][:, j]), "k--", lw=1, label="reference")
+            ax[j].plot(t, np.degrees(d["q"][:, j]), lw=1, label="measured")
+            ax[j].set_ylabel(f"{name} (deg)")
+        ax[0].legend(loc="upper right")
+        ax[-1].set_xlabel("time (s)")
+        fig.suptitle(f"Joint angles vs references, 0.8 mph, {variant}")
+        p = out / f"angles_{variant}.png"
+        fig.tight_layout()
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        made.append(str(p))
+        fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
+        names = ("L quadriceps", "L hamstrings", "R quadriceps", "R hamstrings")
+        for i in range(4):
+            ax[i // 2].plot(t, d["pw"][:, i], lw=1, label=names[i])
+        ax[0].set_ylabel("pulse width (us)")
+        ax[1].set_ylabel("pulse width (us)")
+        ax[0].legend(loc="upper right")
+        ax[1].legend(loc="upper right")
+        for j, name in enumerate(("LH", "LK", "RH", "RK")):
+            ax[2].plot(t, d["current"][:, j], lw=1, label=name)
+        ax[2].set_ylabel("motor current (A)")
+        ax[2].legend(loc="upper right", ncol=4)
+        ax[2].set_xlabel("time (s)")
+        fig.suptitle(f"Stimulation and motor commands, 0.8 mph, {variant}")
+        p = out / f"commands_{variant}.png"
+        fig.tight_layout()
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        made.append(str(p))
+    if summary.get("sweep"):
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for variant, pts in summary["sweep"].items():
+            pts = sorted(pts)
+            x = [p[0] for p in pts]
+            ax.plot(x, [p[1] for p in pts], "o-", label=f"knee, {variant}")
+            ax.plot(x, [p[2] for p in pts], "s--", label=f"hip, {variant}")
+        ax.axhline(4.2, color="grey", lw=0.8, ls=":")
+        ax.axhline(2.7, color="grey", lw=0.8, ls=":")
+        ax.set_xlabel("electromechanical (pure) delay (ms); activation 40/80 ms on top")
+        ax.set_ylabel("RMS error (deg)")
+        ax.legend()
+        ax.set_title("Tracking error vs muscle delay, 0.8 mph")
+        p = out / "error_vs_delay.png"
+        fig.tight_layout()
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        made.append(str(p))
+    return made
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", default=os.path.join(os.environ.get("EXO_ROOT", "."), "results", "fes_eval"))
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--duration", type=float, default=180.0, help="trial length [s] (paper: 180)")
+    ap.add_argument("--sweep-duration", type=float, default=60.0)
+    ap.add_argument("--emd", type=float, nargs="+", default=[0.0, 0.025, 0.05, 0.1], help="delay sweep [s]")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--quick", action="store_true", help="1 seed, 40 s trials, 20 s sweep (smoke run)")
+    ap.add_argument("--fresh", action="store_true", help="ignore finished trials in --out")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.seeds, args.duration, args.sweep_duration = 1, 40.0, 40.0
+    if args.seeds < 1 or args.duration < 20 or args.workers < 1:
+        print("[error] need --seeds >= 1, --duration >= 20, --workers >= 1", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    (out / "trials").mkdir(parents=True, exist_ok=True)
+    jobs = plan(args)
+    results: dict[str, dict] = {}
+    todo = []
+    for name, spec in jobs.items():
+        f = out / "trials" / f"{name}.json"
+        if f.exists() and not args.fresh:
+            old = json.loads(f.read_text())
+            if old.get("spec") == asdict(spec):
+                results[name] = old
+                continue
+        todo.append((name, asdict(spec), str(out)))
+    print(f"fes_evaluate: {len(jobs)} trials, {len(results)} already done, {len(todo)} to run -> {out}")
+    t0 = time.time()
+    try:
+        if args.workers == 1:
+            for i, job in enumerate(todo):
+                _bar(i, len(todo), t0, job[0])
+                name, res = _run_one(job)
+                results[name] = res
+        else:
+            with mp.get_context("spawn").Pool(args.workers) as pool:
+                for i, (name, res) in enumerate(pool.imap_unordered(_run_one, todo)):
+                    results[name] = res
+                    _bar(i + 1, len(todo), t0, name)
+        _bar(len(todo), len(todo), t0, "done")
+        sys.stderr.write("\n")
+    except KeyboardInterrupt:
+        sys.stderr.write("\ninterrupted: finished trials are kept; run again to continue\n")
+        return 130
+    text, summary = summarise(results, args)
+    made = plots(out, results, summary)
+    (out / "summary.md").write_text(text)
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=float))
+    print(text)
+    print("plots: " + ", ".join(made))
+    return 0 if all(summary["claims"].get(k) for k in ("C1", "C2", "C3", "C4", "C15")) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+
