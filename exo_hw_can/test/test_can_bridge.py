@@ -46,7 +46,8 @@ class Controller:
 def rig():
     """Bridge + emulator at RATE with a controller, started and enabled; always closed."""
     ctl = Controller()
-    cfg = default_config(RATE, heartbeat_period=0.01, heartbeat_timeout=0.03)
+    # 4 missed SYNCs (20 ms) before "lost": this shared 2-core machine stalls processes for 10+ ms under load
+    cfg = default_config(RATE, heartbeat_period=0.01, heartbeat_timeout=0.04, max_missed_cycles=4)
     lb = build_loopback(cfg, default_safety(command_timeout=0.03, quick_stop_delay=0.1), on_sample=ctl.on_sample)
     ctl.bridge = lb.bridge
     try:

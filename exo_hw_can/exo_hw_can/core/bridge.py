@@ -189,6 +189,7 @@ class _Node:
         self.booted = False
         self.reset_deadline = -math.inf
         self.armed = False            # PDO supervision starts at the node's first complete answer
+        self.seen_operational = False  # NMT supervision starts at the node's first operational heartbeat
         self.cw = 0                   # last controlword sent
         self.rpdo_count = 0           # RPDOs sent in this cycle
 
@@ -424,7 +425,9 @@ class CanBridge:
                         self._boot_cv.wait(max(1e-4, deadline - self.clock()))
                     now = self.clock()
                 self._check_responses(now)
-                if not self._sample_done:
+                if not self._sample_done and any(d.faulted for d in self.drives):
+                    # a faulted drive never completes a set: publish the others, NaN for it. An incomplete set
+                    # without a fault (answers late, not yet lost) is not published: no sample for that cycle.
                     sample = self._make_sample()
                     self._sample_done = True
             self._decide(now)
@@ -629,7 +632,9 @@ class CanBridge:
                     self._boot_cv.notify_all()
                     if self.operational:
                         self._trip(f"{n.name} (node {n.node_id}) rebooted (boot-up message while operational)", n)
-                elif self.operational and state != NMT_OPERATIONAL and not n.faulted:
+                elif state == NMT_OPERATIONAL and self.operational:
+                    n.seen_operational = True
+                elif self.operational and n.seen_operational and not n.faulted:
                     self._trip(f"{n.name} (node {n.node_id}) left NMT operational (state {state})", n)
         if sample is not None:
             self.on_sample(sample)

@@ -289,6 +289,8 @@ class DriveNetworkEmulator:
                 d.on_rpdo(d.rpdos[cid], bytes(msg.data))
 
     def _on_sync(self) -> None:
+        """As a drive does at SYNC: latch the targets received before it, sample the encoders and answer with
+        the TPDOs at once; then move the plant through the period with the applied torques."""
         now = self.clock()
         frames: list[can.Message] = []
         with self._lock:
@@ -297,13 +299,16 @@ class DriveNetworkEmulator:
             tau = np.zeros(4)
             for d in self.drives:
                 tau[d.joint_index] = d.applied_torque()
-            s = self.plant.step(tau, dt)
-            self.last_sample = s
+            s = self.last_sample
+            if s is not None:
+                for d in self.drives:
+                    i = d.joint_index
+                    d.update(s.q[i], s.qd[i], tau[i], s.tau_joint[i])
+                if self.hub is not None:
+                    self.hub.update(s.pitch, s.pitch_rate, s.grf_left, s.grf_right)
             for d in self.drives:
-                i = d.joint_index
-                d.update(s.q[i], s.qd[i], tau[i], s.tau_joint[i])
-            if self.hub is not None:
-                self.hub.update(s.pitch, s.pitch_rate, s.grf_left, s.grf_right)
+                d.values[(0x6041, 0)] = d.sm.statusword
+                d.values[(0x6077, 0)] = d.units.permille(tau[d.joint_index]) if tau[d.joint_index] else 0
             self.syncs += 1
             self.history.append(SyncRecord(now, tau, tuple(d.sm.state for d in self.drives),
                                            tuple(d.target_pm for d in self.drives)))
@@ -312,6 +317,9 @@ class DriveNetworkEmulator:
                     frames += n.tpdo_frames()
         for f in frames:
             self.bus.send(f)
+        sample = self.plant.step(tau, dt)
+        with self._lock:
+            self.last_sample = sample
 
     # --- fault injection -------------------------------------------------------------------------------------
     def inject_fault(self, joint_index: int, code: int = 0x2310, emcy: bool = True) -> float:

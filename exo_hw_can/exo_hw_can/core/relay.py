@@ -10,6 +10,7 @@ from __future__ import annotations
 import socket
 import struct
 import threading
+import time
 
 import can
 
@@ -248,11 +249,23 @@ class FastSocketSerialBus(can.BusABC):
             pass
 
 
-def make_bus(interface: str, channel: str, bitrate: int) -> can.BusABC:
+def make_bus(interface: str, channel: str, bitrate: int, connect_timeout: float = 10.0) -> can.BusABC:
     """The bridge's bus: python-can ``socketcan`` (the exoskeleton), ``virtual`` (in-process), ``serial`` with
-    ``socket://127.0.0.1:PORT`` (python-can's serial class to the relay) or ``serial_fast`` (same relay)."""
+    ``socket://127.0.0.1:PORT`` (python-can's serial class to the relay) or ``serial_fast`` (same relay).
+    A relay that is not listening yet (started in the same launch) is retried for ``connect_timeout`` s."""
     if interface == "udp_multicast":
         raise ValueError("udp_multicast is not allowed (it leaves the loopback interface)")
+    if interface in ("serial", "serial_fast") and channel.startswith("socket://"):
+        deadline = time.monotonic() + connect_timeout
+        while True:
+            try:
+                if interface == "serial_fast":
+                    return FastSocketSerialBus(channel)
+                return can.Bus(interface="serial", channel=channel, timeout=0.05)
+            except (can.CanError, OSError):   # pyserial's SerialException is an OSError
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.2)
     if interface == "serial_fast":
         return FastSocketSerialBus(channel)
     if interface == "serial":

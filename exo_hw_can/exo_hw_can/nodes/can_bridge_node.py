@@ -171,7 +171,7 @@ class CanBridgeNode(Node):
         if not self.context.ok():
             return
         try:
-            self._safe_publish(pub, msg)
+            pub.publish(msg)
         except Exception:  # rclpy raises RCLError variants when the context goes away under us
             if self.context.ok():
                 raise
