@@ -114,7 +114,9 @@ def test_gait_and_estimator_processes_match_core(graph, graph_env, domain_id, ro
             publish_inputs(s)
             if ros_side.wait_for(lambda n_g=n_g: len(gaits) > n_g, 1.0):
                 break
-        time.sleep(0.002)  # the estimator's copy of the gait state arrives about when the test's does
+        # the estimator's copy of the gait state arrives about when the test's does; on a loaded 2-core machine it
+        # can lag by milliseconds, and a sample estimated with the previous gait state would not match the core
+        time.sleep(0.02)
         for _ in range(2):
             n_t = len(taus)
             publish_joints(s, q=[math.nan, 0.0, 0.0, 0.0] if k == NAN_AT else None)
