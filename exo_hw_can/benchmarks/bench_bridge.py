@@ -106,7 +106,7 @@ def run_rate(rate: float, seconds: float, cross: bool, port: int) -> dict:
         time.sleep(0.3)
         bridge.sync_to_command.clear()
         bridge.record_latency = True
-        c0, s0 = bridge.cycle, runner.skipped
+        c0, s0, l0 = bridge.cycle, runner.skipped, len(runner.late)
         t0 = time.monotonic()
         time.sleep(seconds)
         t1 = time.monotonic()
@@ -114,6 +114,7 @@ def run_rate(rate: float, seconds: float, cross: bool, port: int) -> dict:
         skipped = runner.skipped - s0
         lat = np.array(bridge.sync_to_command) * 1e3
         faults = list(bridge.safety.latched)
+        late = np.array(runner.late[l0:]) * 1e3
     finally:
         for c in closers:
             c()
@@ -126,6 +127,7 @@ def run_rate(rate: float, seconds: float, cross: bool, port: int) -> dict:
     return dict(rate=rate, achieved=cycles / (t1 - t0), answered=answered, skipped=skipped / max(slots, 1),
                 median=float(np.median(lat)) if lat.size else float("nan"),
                 p99=float(np.percentile(lat, 99)) if lat.size else float("nan"), load=budget_load,
+                late99=float(np.percentile(late, 99)) if late.size else float("nan"),
                 faults=faults, held=held)
 
 
@@ -152,12 +154,13 @@ def main(argv=None) -> int:
         rows.append(r)
     print()
     print(f"{'rate Hz':>8} {'achieved':>9} {'answered':>9} {'skipped':>8} {'SYNC->cmd median':>17} {'p99':>8} "
-          f"{'bus load (1 Mbit/s)':>20}  held")
+          f"{'bus load (1 Mbit/s)':>20} {'tick late p99':>13}  held")
     for r in rows:
         over = " over" if r["load"] > 0.8 else ""
         print(f"{r['rate']:8.0f} {r['achieved']:9.1f} {100 * r['answered']:8.1f}% {100 * r['skipped']:7.2f}% "
-              f"{r['median']:14.3f} ms {r['p99']:6.3f} ms {100 * r['load']:15.1f} %{over:5}  "
+              f"{r['median']:14.3f} ms {r['p99']:6.3f} ms {100 * r['load']:15.1f} %{over:5} {r['late99']:10.2f} ms  "
               f"{'yes' if r['held'] else 'no'}{'  faults: ' + r['faults'][0] if r['faults'] else ''}")
+    print("tick late p99: how late the SYNC thread woke against its slot (scheduler stalls of this machine)")
     held = [r["rate"] for r in rows if r["held"]]
     best = max(held) if held else None
     print(f"\nhighest rate held: {best:.0f} Hz" if best else "\nno rate held")

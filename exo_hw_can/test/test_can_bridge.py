@@ -184,7 +184,6 @@ def test_startup_names_a_missing_drive():
     cfg = default_config(RATE, hub=False, boot_timeout=0.3)
     cfg = replace(cfg, drives=cfg.drives[:3] + (replace(cfg.drives[3], node_id=9),))
     lb = build_loopback(default_config(RATE, hub=False), start=False)
-    lb.bridge.close = None
     from exo_hw_can.core.bridge import CanBridge, StartupError  # noqa: PLC0415
     bus = lb.buses[0]
     lb.bridge = CanBridge(bus, cfg, default_safety(), log=lambda s: None)

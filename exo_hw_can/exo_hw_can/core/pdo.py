@@ -64,6 +64,7 @@ class PdoLayout:
     entries: tuple[PdoEntry, ...]
     trans_type: int = 1
     _struct: struct.Struct = field(init=False, repr=False, compare=False)
+    _names: tuple[str, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.kind not in ("tpdo", "rpdo"):
@@ -78,6 +79,7 @@ class PdoLayout:
         if s.size > 8:
             raise PdoConfigError(f"{self.kind}{self.number}: {s.size} bytes do not fit a CAN frame (max 8)")
         object.__setattr__(self, "_struct", s)
+        object.__setattr__(self, "_names", tuple(e.name for e in self.entries))
 
     @property
     def size(self) -> int:
@@ -85,7 +87,7 @@ class PdoLayout:
 
     @property
     def names(self) -> tuple[str, ...]:
-        return tuple(e.name for e in self.entries)
+        return self._names
 
     @property
     def comm_index(self) -> int:
