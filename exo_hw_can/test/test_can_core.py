@@ -75,6 +75,13 @@ def test_layout_from_eds_packs_and_rejects_bad_maps():
         PdoLayout.from_names("tpdo", 1, ["nonsense"], od)
     with pytest.raises(PdoConfigError, match="bytes"):
         t1.unpack(b"\x00" * 7)
+    # a vendor object in the same role: link_torque read from another index
+    alt = PdoLayout.from_names("tpdo", 2, ["velocity", "link_torque@0x6077"], od)
+    assert alt.entries[1].index == 0x6077 and alt.names == ("velocity", "link_torque")
+    with pytest.raises(PdoConfigError, match="not in the EDS"):
+        PdoLayout.from_names("tpdo", 2, ["link_torque@0x2999"], od)
+    with pytest.raises(PdoConfigError, match="bad object address"):
+        PdoLayout.from_names("tpdo", 2, ["link_torque@zz"], od)
 
 
 def test_default_bridge_config_budget_is_within_ceiling():

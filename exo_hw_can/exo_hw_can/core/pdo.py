@@ -38,6 +38,24 @@ class PdoConfigError(ValueError):
     """A PDO layout that the device or the bridge cannot use."""
 
 
+def parse_object(spec: str, where: str = "PDO") -> tuple[str, int, int]:
+    """``name`` (see OBJECTS) or ``name@0xIIII[:SS]`` (the same role at another index, e.g. a vendor's object
+    for the strain gauge: ``link_torque@0x2205``) -> (name, index, subindex)."""
+    name, _, at = str(spec).partition("@")
+    if name not in OBJECTS:
+        raise PdoConfigError(f"{where}: unknown object '{name}' (known: {', '.join(OBJECTS)})")
+    if not at:
+        return (name, *OBJECTS[name])
+    idx, _, sub = at.partition(":")
+    try:
+        index, subindex = int(idx, 16 if idx.lower().startswith("0x") else 10), int(sub or "0", 0)
+    except ValueError:
+        raise PdoConfigError(f"{where}: bad object address '{at}' in '{spec}' (use 0xIIII or 0xIIII:SS)") from None
+    if not (0x1000 <= index <= 0xFFFF and 0 <= subindex <= 0xFF):
+        raise PdoConfigError(f"{where}: object address '{at}' out of range")
+    return name, index, subindex
+
+
 @dataclass(frozen=True, slots=True)
 class PdoEntry:
     name: str
@@ -116,10 +134,8 @@ class PdoLayout:
                    trans_type: int = 1) -> "PdoLayout":
         """Build a layout from object names (see OBJECTS); data types come from the device's EDS."""
         entries = []
-        for name in names:
-            if name not in OBJECTS:
-                raise PdoConfigError(f"{kind}{number}: unknown object '{name}' (known: {', '.join(OBJECTS)})")
-            index, sub = OBJECTS[name]
+        for spec in names:
+            name, index, sub = parse_object(spec, f"{kind}{number}")
             if index not in od:
                 raise PdoConfigError(f"{kind}{number}: object '{name}' 0x{index:04X} is not in the EDS")
             var = od[index] if sub == 0 and not hasattr(od[index], "subindices") else od[index][sub]
