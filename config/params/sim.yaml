@@ -1,5 +1,5 @@
 # Defaults of the simulated plant (exo_sim.core.config.SimConfig; SimConfig.from_yaml reads this file).
-# ROS 2 params-file layout for the simulator node (sim_node, not written yet: see the issue 3 report).
+# ROS 2 params-file layout for the simulator node (exo_sim sim_node); plant fields first, the node's own at the end.
 sim_node:
   ros__parameters:
     # control (command and sensor) rate [Hz]: 333.33 (WECC, dt = 3 ms), 500 (CORC) or 1000 (FES)
@@ -134,3 +134,36 @@ sim_node:
     fall_hip_height: 0.45
     # ... or when |backpack pitch| exceeds this [rad]
     fall_pitch: 1.0
+    # ---- node (exo_sim/nodes/sim_node.py) --------------------------------------------------------------------------
+    # false: wall-clock real time (timer at the control rate); true: simulated time as fast as possible + /clock
+    sim_time_mode: false
+    # simulated-time mode: step tick k+1 only once a command stamped with sample k arrived (or lockstep_timeout)
+    lockstep: false
+    # [s wall] lockstep: longest wait for a command before stepping anyway (counts a missed tick)
+    lockstep_timeout: 0.1
+    # [s wall] lockstep: re-send the first sample until a controller answers, at most this long (discovery)
+    start_wait: 10.0
+    # [s sim] exit 0 after this much simulated time (0 = forever)
+    duration: 0.0
+    # [s] per-joint command watchdog: a joint's last good command older than this -> zero torque on it
+    command_timeout: 0.05
+    # [s] stale stim_cmd -> stimulation off
+    stim_timeout: 0.1
+    # last-hop limits per joint (exo_common.limits.limit; the torque limit is torque_limit above)
+    power_limit: [100.0, 100.0, 100.0, 100.0]      # [W] WECC (26)
+    velocity_limit: [3.0, 3.0, 3.0, 3.0]           # [rad/s] WECC (27)
+    velocity_damping: 5.0                          # [Nm s/rad] beyond the velocity limit
+    # stimulator limits
+    max_pulse_width: 500.0                         # [us]
+    max_current: 130.0                             # [mA]
+    max_frequency: 100.0                           # [Hz]
+    # FES muscle parameters file ("" = the model's defaults; e.g. the installed exo_config params/muscle.yaml)
+    muscle_file: ""
+    # drive_status and safety_state every n-th tick (1 = the control rate)
+    status_every: 1
+    # [Hz wall] diagnostics (also at once on a rejected command)
+    diagnostics_rate: 2.0
+    # [s sim] progress log period (0 = none)
+    progress_period: 5.0
+    frame_id: ""
+    imu_frame_id: "backpack"

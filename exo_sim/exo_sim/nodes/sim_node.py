@@ -1,0 +1,529 @@
+"""sim_node: the simulated exoskeleton behind the same topics, types and units as the CAN bridge.
+
+Publishes at the control rate ``joint_states`` (effort = strain-gauge torque), ``imu`` (frame backpack, rotation
+about z by the pitch), ``foot_force/left|right`` (force.x forward, force.y up) with SENSOR_QOS, ``drive_status``
+and ``safety_state``; ``diagnostics`` (safety + timing) at ``diagnostics_rate`` and at once on a rejected command;
+``sim/ground_truth`` (reliable, depth 100) every tick; ``/clock`` in simulated-time mode. All messages of one tick
+carry the sample's stamp. Subscribes ``joint_torque_cmd`` (subset of joints allowed), ``stim_cmd``, ``estop``;
+serves ``safety/reset`` (std_srvs/Trigger). The plant and the last-hop safety live in exo_sim.core (ExoSim,
+LastHop); this node converts messages, declares parameters and times the loop:
+
+- ``sim_time_mode: false``: wall-clock real time, one tick per timer period;
+- ``sim_time_mode: true``: simulated time as fast as possible, publishing /clock; with ``lockstep: true`` tick k+1
+  is stepped only once a command stamped with sample k has arrived (or after ``lockstep_timeout`` s wall, then it
+  counts a missed tick). Until the first command arrives the first sample is re-sent every ``lockstep_timeout``
+  for up to ``start_wait`` s (DDS discovery), so a controller started with the simulator misses nothing.
+
+In both modes a "missed tick" is a tick stepped before any command stamped with the previous sample had arrived
+(counted from the first command on); the sample -> command latency is measured in wall time. Both go to the
+diagnostics and to the summary line printed at exit (``sim_node summary: key=value ...``).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from collections import deque
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from exo_common.joints import JOINT_NAMES
+from exo_common.limits import JointLimits
+from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare, run_node
+from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+
+from exo_msgs.msg import DriveState, DriveStatus, JointTorqueCommand, SafetyState, SimGroundTruth, StimulationCommand
+from exo_sim.core.config import SimConfig
+from exo_sim.core.last_hop import LastHop, LastHopConfig
+from exo_sim.core.plant import ExoSim
+
+NODE_NAME = "sim_node"
+TRUTH_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+_STATUSWORD_OPERATION_ENABLED = 0x0027
+_STATUSWORD_QUICK_STOP = 0x0007
+
+
+def to_time(t_ns: int) -> Time:
+    return Time(sec=int(t_ns // 1_000_000_000), nanosec=int(t_ns % 1_000_000_000))
+
+
+def time_ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+class TimingStats:
+    """Missed ticks and sample -> command latency (wall time), pure bookkeeping."""
+
+    def __init__(self, keep: int = 20000) -> None:
+        self.ticks = 0
+        self.counted = 0            # ticks since the first command
+        self.missed = 0
+        self.late = 0               # commands for an older sample than the latest
+        self.latency = deque(maxlen=keep)
+        self.armed = False
+
+    def figures(self) -> dict[str, float]:
+        lat = np.asarray(self.latency, float) * 1e3
+        return {
+            "ticks": self.ticks, "counted_ticks": self.counted, "missed_ticks": self.missed,
+            "missed_share": self.missed / self.counted if self.counted else 0.0, "late_commands": self.late,
+            "latency_median_ms": float(np.median(lat)) if lat.size else math.nan,
+            "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else math.nan,
+            "latency_max_ms": float(lat.max()) if lat.size else math.nan,
+        }
+
+
+class SimNode(Node):
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        # --- plant parameters: every SimConfig field, with its description and range ---------------------------
+        values = {}
+        for name, default, meta in SimConfig.field_specs():
+            if isinstance(default, dict):
+                continue  # nested mappings (muscle) come from muscle_file
+            self._coerce_override(name, default)
+            values[name] = d(name, default, meta["description"], lo=meta.get("lo"), hi=meta.get("hi"),
+                             read_only=True, choices=meta.get("choices"))
+        muscle_file = d("muscle_file", "", "FES muscle parameters YAML (config/params/muscle.yaml form); '' = the "
+                        "model's defaults", read_only=True)
+        # --- node parameters -----------------------------------------------------------------------------------
+        for name, default in (("duration", 0.0), ("lockstep_timeout", 0.1), ("start_wait", 10.0),
+                              ("command_timeout", 0.05), ("stim_timeout", 0.1), ("velocity_damping", 5.0),
+                              ("diagnostics_rate", 2.0), ("progress_period", 5.0)):
+            self._coerce_override(name, default)
+        self.sim_time_mode = d("sim_time_mode", False, "false: wall-clock real time; true: simulated time as fast "
+                               "as possible, publishing /clock", read_only=True)
+        self.lockstep = d("lockstep", False, "simulated-time mode: step tick k+1 only after a command stamped with "
+                          "sample k arrived (or lockstep_timeout passed)", read_only=True)
+        self.lockstep_timeout = d("lockstep_timeout", 0.1, "[s wall] lockstep: longest wait for the command, then "
+                                  "step anyway and count a missed tick", lo=0.001, hi=10.0, read_only=True)
+        self.start_wait = d("start_wait", 10.0, "[s wall] lockstep: re-send the first sample until a controller "
+                            "answers, at most this long", lo=0.0, hi=600.0, read_only=True)
+        self.duration = d("duration", 0.0, "[s sim] stop and exit 0 after this much simulated time (0 = forever)",
+                          lo=0.0, hi=1e6, read_only=True)
+        timeout = d("command_timeout", 0.05, "[s] per-joint command watchdog: older -> zero torque on that joint",
+                    lo=0.001, hi=5.0, read_only=True)
+        stim_timeout = d("stim_timeout", 0.1, "[s] stale stim_cmd -> stimulation off", lo=0.001, hi=5.0,
+                         read_only=True)
+        p_max = list(d("power_limit", [100.0] * 4, "[W] last-hop power limit per joint (WECC (26))",
+                       read_only=True))
+        qd_max = list(d("velocity_limit", [3.0] * 4, "[rad/s] last-hop velocity limit per joint (WECC (27))",
+                        read_only=True))
+        damping = d("velocity_damping", 5.0, "[Nm s/rad] damping beyond the velocity limit", lo=0.0, hi=100.0,
+                    read_only=True)
+        pw_max = d("max_pulse_width", 500.0, "[us] stimulator pulse-width limit", lo=1.0, hi=1000.0, read_only=True)
+        i_max = d("max_current", 130.0, "[mA] stimulator current limit", lo=1.0, hi=200.0, read_only=True)
+        f_max = d("max_frequency", 100.0, "[Hz] stimulator frequency limit", lo=1.0, hi=200.0, read_only=True)
+        self.status_every = d("status_every", 1, "publish drive_status and safety_state every n-th tick", lo=1,
+                              hi=1000, read_only=True)
+        diag_rate = d("diagnostics_rate", 2.0, "[Hz wall] diagnostics (also at once on a rejected command)",
+                      lo=0.1, hi=50.0, read_only=True)
+        self.progress_period = d("progress_period", 5.0, "[s sim] progress log period (0 = none)", lo=0.0, hi=1e4,
+                                 read_only=True)
+        self.frame_id = d("frame_id", "", "header frame_id of joint_states", read_only=True)
+        self.imu_frame = d("imu_frame_id", "backpack", "header frame_id of imu", read_only=True)
+        for name, v in (("power_limit", p_max), ("velocity_limit", qd_max)):
+            if len(v) != 4 or not all(math.isfinite(float(x)) and float(x) > 0.0 for x in v):
+                raise ParameterError(f"parameter '{name}' = {v}: needs 4 positive values (joint order)")
+        if self.lockstep and not self.sim_time_mode:
+            raise ParameterError("parameter 'lockstep' needs sim_time_mode: true (wall-clock mode cannot wait)")
+        try:
+            if muscle_file:
+                values["muscle"] = _muscle_dict(muscle_file)
+            self.config = SimConfig.from_yaml(values)
+            self.sim = ExoSim(self.config)
+            limits = JointLimits(np.full(4, float(self.config.torque_limit)), np.asarray(p_max, float),
+                                 np.asarray(qd_max, float), float(damping))
+            self.hop = LastHop(LastHopConfig(limits, timeout, stim_timeout, pw_max, i_max, f_max))
+        except (ValueError, FileNotFoundError, OSError) as exc:
+            raise ParameterError(str(exc)) from exc
+        self.dt = self.sim.dt
+        self.dt_ns = int(round(self.dt * 1e9))
+        # --- interfaces ----------------------------------------------------------------------------------------
+        self.pub_js = self.create_publisher(JointState, "joint_states", SENSOR_QOS)
+        self.pub_imu = self.create_publisher(Imu, "imu", SENSOR_QOS)
+        self.pub_feet = (self.create_publisher(WrenchStamped, "foot_force/left", SENSOR_QOS),
+                         self.create_publisher(WrenchStamped, "foot_force/right", SENSOR_QOS))
+        self.pub_status = self.create_publisher(DriveStatus, "drive_status", COMMAND_QOS)
+        self.pub_safety = self.create_publisher(SafetyState, "safety_state", COMMAND_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", COMMAND_QOS)
+        self.pub_truth = self.create_publisher(SimGroundTruth, "sim/ground_truth", TRUTH_QOS)
+        self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.sim_time_mode else None
+        self.create_subscription(JointTorqueCommand, "joint_torque_cmd", self._on_cmd, COMMAND_QOS)
+        self.create_subscription(StimulationCommand, "stim_cmd", self._on_stim, COMMAND_QOS)
+        self.create_subscription(Bool, "estop", self._on_estop, COMMAND_QOS)
+        self.create_service(Trigger, "safety/reset", self._on_reset)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        # --- state ---------------------------------------------------------------------------------------------
+        self.stats = TimingStats()
+        self.sample = self.sim.reset()
+        self.k = 0                          # index of the latest published sample
+        self.sample_ns = 0                  # its stamp
+        self.t0_ns = 0                      # wall mode: stamp of sample 0
+        self._published_at: dict[int, float] = {}  # stamp -> monotonic publish time (recent samples)
+        self._answered = False
+        self._timed_out = False
+        self._finished = False
+        self._fall_logged = False
+        self._last_diag_push = -math.inf
+        self._last_problem = ""
+        self._decision = None
+        self._stim_why = ""
+        self._wall0 = time.monotonic()
+        self._cpu0 = time.process_time()
+        self._next_progress = self.progress_period
+        self._n_ticks = int(round(self.duration / self.dt)) if self.duration > 0.0 else 0
+        self._msgs = self._make_messages()
+        if not self.sim_time_mode:
+            self.sample_ns = self.get_clock().now().nanoseconds
+        self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=self._steady)
+        if self.sim_time_mode:
+            self._gc = self.create_guard_condition(self._advance)
+            self._timeout_timer = self.create_timer(self.lockstep_timeout, self._on_lockstep_timeout,
+                                                    clock=self._steady, autostart=False) if self.lockstep else None
+        else:
+            self._gc = None
+            self.create_timer(self.dt, self._advance_wall)
+        self._publish_sample()
+        mode = ("simulated time, lockstep" if self.lockstep else "simulated time, free running") \
+            if self.sim_time_mode else "wall-clock real time"
+        self.get_logger().info(
+            f"sim_node ready: {mode}, control {self.config.control_rate:g} Hz ({self.sim.substeps} substeps), "
+            f"human {self.config.human_mode}, gait {self.config.gait}, seed {self.config.seed}, duration "
+            f"{self.duration:g} s, {self.sim.muscle_status}")
+        if self.sim_time_mode:
+            if self.lockstep:
+                self._timeout_timer.reset()
+            else:
+                self._gc.trigger()
+
+    # --- parameters -----------------------------------------------------------------------------------------------
+    def _coerce_override(self, name: str, default) -> None:
+        """An integer given for a float parameter (duration:=30) is taken as that float, not a type error."""
+        ov = self._parameter_overrides.get(name)
+        if ov is None:
+            return
+        v = ov.value
+        if isinstance(default, float) and isinstance(v, int) and not isinstance(v, bool):
+            self._parameter_overrides[name] = Parameter(name, value=float(v))
+        elif isinstance(default, list) and default and isinstance(default[0], float) and isinstance(v, list) \
+                and all(isinstance(x, int) and not isinstance(x, bool) for x in v):
+            self._parameter_overrides[name] = Parameter(name, value=[float(x) for x in v])
+
+    # --- messages -------------------------------------------------------------------------------------------------
+    def _make_messages(self) -> dict:
+        js = JointState()
+        js.header.frame_id = self.frame_id
+        js.name = list(JOINT_NAMES)
+        imu = Imu()
+        imu.header.frame_id = self.imu_frame
+        feet = []
+        for frame in ("left_foot", "right_foot"):
+            w = WrenchStamped()
+            w.header.frame_id = frame
+            feet.append(w)
+        return {"js": js, "imu": imu, "feet": feet, "truth": SimGroundTruth(), "clock": ClockMsg()}
+
+    def _publish_sample(self, repeat: bool = False) -> None:
+        s = self.sample
+        stamp = to_time(self.sample_ns)
+        m = self._msgs
+        if self.pub_clock is not None and not repeat:
+            m["clock"].clock = stamp
+            self.pub_clock.publish(m["clock"])
+        js = m["js"]
+        js.header.stamp = stamp
+        js.position = s.q.tolist()
+        js.velocity = s.qd.tolist()
+        js.effort = s.tau_joint.tolist()
+        imu = m["imu"]
+        imu.header.stamp = stamp
+        imu.orientation.z = math.sin(0.5 * s.pitch)     # rotation about z by the pitch
+        imu.orientation.w = math.cos(0.5 * s.pitch)
+        imu.angular_velocity.z = float(s.pitch_rate)
+        for w, f in zip(m["feet"], (s.grf_left, s.grf_right)):
+            w.header.stamp = stamp
+            w.wrench.force.x = float(f[0])
+            w.wrench.force.y = float(f[1])
+        self._published_at[self.sample_ns] = time.monotonic()
+        if len(self._published_at) > 64:
+            del self._published_at[next(iter(self._published_at))]
+        self.pub_js.publish(js)
+        self.pub_imu.publish(imu)
+        self.pub_feet[0].publish(m["feet"][0])
+        self.pub_feet[1].publish(m["feet"][1])
+        if repeat:
+            return
+        self._publish_truth(stamp)
+        if self.k % self.status_every == 0:
+            self._publish_status(stamp)
+
+    def _publish_truth(self, stamp) -> None:
+        tr = self.sim.truth
+        msg = self._msgs["truth"]
+        msg.header.stamp = stamp
+        msg.interaction_torque = tr.interaction_torque
+        msg.human_torque = tr.human_torque
+        msg.motor_torque = tr.motor_torque
+        msg.friction_torque = tr.friction_torque
+        msg.muscle_torque = tr.muscle_torque
+        msg.grf_left = tr.grf_left
+        msg.grf_right = tr.grf_right
+        msg.left_contact = tr.left_contact
+        msg.right_contact = tr.right_contact
+        msg.alpha = float(tr.alpha)
+        msg.q = tr.q
+        msg.v = tr.v
+        msg.gait_phase = float(tr.gait_phase)
+        msg.events = int(tr.events)
+        msg.fallen = bool(tr.fallen)
+        self.pub_truth.publish(msg)
+
+    def _publish_status(self, stamp) -> None:
+        dec = self._decision
+        estop = self.hop.estop_latched
+        msg = DriveStatus()
+        msg.header.stamp = stamp
+        for i, name in enumerate(JOINT_NAMES):
+            ds = DriveState()
+            ds.joint, ds.node_id = name, i + 1
+            ds.statusword = _STATUSWORD_QUICK_STOP if estop else _STATUSWORD_OPERATION_ENABLED
+            ds.cia402_state = DriveState.QUICK_STOP_ACTIVE if estop else DriveState.OPERATION_ENABLED
+            ds.nmt_state = 5
+            ds.error_code = 0
+            ds.fault = False
+            ds.age = 0.0
+            msg.drives.append(ds)
+        msg.bus_load = 0.0
+        msg.cycle_rate = 1.0 / self.dt
+        msg.bus_errors = 0
+        msg.bus_state = "active"
+        self.pub_status.publish(msg)
+        s = SafetyState()
+        s.header.stamp = stamp
+        if dec is None:
+            s.level = SafetyState.OK
+        else:
+            s.level = int(dec.level)
+            s.reasons = list(dec.reasons) + ([self._stim_why] if self._stim_why else [])
+        s.estop_latched = estop
+        self.pub_safety.publish(s)
+
+    def _publish_diagnostics(self) -> None:
+        arr = DiagnosticArray()
+        arr.header.stamp = to_time(self.sample_ns)
+        dec = self._decision
+        safety = DiagnosticStatus(name="sim_node: safety", hardware_id="exo_sim")
+        reasons = list(dec.reasons) if dec is not None else []
+        reasons += list(self.hop.input_errors) if dec is None else []
+        if self._stim_why:
+            reasons.append(self._stim_why)
+        level = int(dec.level) if dec is not None else 0
+        safety.level = DiagnosticStatus.OK if level == 0 and not reasons else \
+            DiagnosticStatus.WARN if level <= 1 else DiagnosticStatus.ERROR
+        safety.message = "; ".join(dict.fromkeys(reasons)) or "ok"
+        safety.values = [KeyValue(key="rejected_commands", value=str(self.hop.rejected_commands)),
+                         KeyValue(key="rejected_stim_commands", value=str(self.hop.rejected_stims)),
+                         KeyValue(key="estop_latched", value=str(self.hop.estop_latched).lower())]
+        timing = DiagnosticStatus(name="sim_node: timing", hardware_id="exo_sim")
+        fig = self._figures()
+        timing.level = DiagnosticStatus.OK if fig["missed_ticks"] == 0 else DiagnosticStatus.WARN
+        timing.message = (f"{fig['missed_ticks']} missed of {fig['counted_ticks']} ticks, latency median "
+                          f"{fig['latency_median_ms']:.2f} ms, {fig['real_time_factor']:.2f}x real time")
+        timing.values = [KeyValue(key=k, value=_fmt(v)) for k, v in fig.items()]
+        plant = DiagnosticStatus(name="sim_node: plant", hardware_id="exo_sim")
+        plant.level = DiagnosticStatus.ERROR if self.sim.fallen else DiagnosticStatus.OK
+        plant.message = "fallen (trial failed)" if self.sim.fallen else "ok"
+        plant.values = [KeyValue(key="heel_strikes_left", value=str(self.sim.heel_strikes[0])),
+                        KeyValue(key="heel_strikes_right", value=str(self.sim.heel_strikes[1])),
+                        KeyValue(key="muscle", value=self.sim.muscle_status)]
+        arr.status = [safety, timing, plant]
+        self.pub_diag.publish(arr)
+
+    def _figures(self) -> dict[str, float]:
+        fig = self.stats.figures()
+        wall = max(time.monotonic() - self._wall0, 1e-9)
+        fig["sim_time"] = self.sim.t
+        fig["wall_time"] = wall
+        fig["real_time_factor"] = self.sim.t / wall
+        fig["cpu_real_time_factor"] = self.sim.t / max(time.process_time() - self._cpu0, 1e-9)
+        fig["heel_strikes_left"], fig["heel_strikes_right"] = self.sim.heel_strikes
+        return fig
+
+    # --- inputs ---------------------------------------------------------------------------------------------------
+    def _now(self) -> float:
+        """Clock of the watchdogs: simulated time of the latest sample, or monotonic wall time."""
+        return self.sim.t if self.sim_time_mode else time.monotonic()
+
+    def _on_cmd(self, msg: JointTorqueCommand) -> None:
+        problems = self.hop.command(msg.name, msg.torque, self._now())
+        if problems:
+            text = "; ".join(problems)
+            if text != self._last_problem:
+                self.get_logger().warning(f"joint_torque_cmd from '{msg.source}': {text}")
+            self._last_problem = text
+            self._push_diagnostics()
+            return
+        self._last_problem = ""
+        st = self.stats
+        ns = time_ns(msg.header.stamp)
+        if ns == self.sample_ns:
+            if not self._answered:
+                self._answered = True
+                st.armed = True
+                sent = self._published_at.get(ns)
+                if sent is not None:
+                    st.latency.append(time.monotonic() - sent)
+                if self.lockstep and not self._finished:
+                    self._timeout_timer.cancel()
+                    self._gc.trigger()
+        else:
+            st.armed = True
+            if ns in self._published_at:
+                st.late += 1
+
+    def _on_stim(self, msg: StimulationCommand) -> None:
+        ch = msg.channels
+        problems = self.hop.stim([c.name for c in ch], [c.pulse_width for c in ch], [c.current for c in ch],
+                                 [c.frequency for c in ch], bool(msg.stop), self._now())
+        if problems:
+            self.get_logger().warning(f"stim_cmd: {'; '.join(problems)}")
+            self._push_diagnostics()
+
+    def _on_estop(self, msg: Bool) -> None:
+        was = self.hop.estop_latched
+        self.hop.estop(bool(msg.data))
+        if self.hop.estop_latched and not was:
+            self.get_logger().error("e-stop: zero torque and stimulation off, latched until safety/reset")
+            self._push_diagnostics()
+
+    def _on_reset(self, request, response):
+        response.success, response.message = self.hop.reset()
+        self.get_logger().info(f"safety/reset: {response.message}")
+        return response
+
+    def _push_diagnostics(self) -> None:
+        now = time.monotonic()
+        if now - self._last_diag_push > 0.05:
+            self._last_diag_push = now
+            self._publish_diagnostics()
+
+    # --- the loop -------------------------------------------------------------------------------------------------
+    def _advance_wall(self) -> None:
+        if not self._finished:
+            self._tick()
+
+    def _advance(self) -> None:
+        """Simulated-time mode: step as soon as allowed (guard condition; lockstep waits for the answer)."""
+        if self._finished:
+            return
+        if self.lockstep and not (self._answered or self._timed_out):
+            return
+        self._tick()
+        if self._finished:
+            return
+        if self.lockstep:
+            self._timeout_timer.reset()
+        else:
+            self._gc.trigger()
+
+    def _on_lockstep_timeout(self) -> None:
+        if self._finished or self._answered:
+            self._timeout_timer.cancel()
+            return
+        if not self.stats.armed and time.monotonic() - self._wall0 < self.start_wait:
+            self._publish_sample(repeat=True)   # nobody has answered yet: discovery may still be going on
+            return
+        self._timeout_timer.cancel()
+        self._timed_out = True
+        self._gc.trigger()
+
+    def _tick(self) -> None:
+        st = self.stats
+        if st.armed:
+            st.counted += 1
+            if not self._answered:
+                st.missed += 1
+        now = self._now()
+        dec = self.hop.decide(self.sample.qd, now)
+        stim, self._stim_why = self.hop.stim_decide(now)
+        self._decision = dec
+        self.sample = self.sim.step(dec.torque, stim)
+        st.ticks += 1
+        self.k += 1
+        if self.sim_time_mode:
+            self.sample_ns = self.k * self.dt_ns
+        else:
+            self.sample_ns = self.get_clock().now().nanoseconds
+        self._answered = False
+        self._timed_out = False
+        self._publish_sample()
+        if self.sim.fallen and not self._fall_logged:
+            self._fall_logged = True
+            self.get_logger().error(f"the plant has fallen at t = {self.sim.t:.2f} s (trial failed); "
+                                    "simulation continues")
+        if self.progress_period > 0.0 and self.sim.t >= self._next_progress - 1e-9:
+            self._next_progress += self.progress_period
+            self._log_progress()
+        if self._n_ticks and self.k >= self._n_ticks:
+            self._finished = True
+            if self._timeout_timer_exists():
+                self._timeout_timer.cancel()
+            self._publish_diagnostics()
+            self.get_logger().info(f"duration {self.duration:g} s reached: exiting")
+            self.context.try_shutdown()
+
+    def _timeout_timer_exists(self) -> bool:
+        return self.sim_time_mode and self.lockstep
+
+    def _log_progress(self) -> None:
+        f = self._figures()
+        self.get_logger().info(
+            f"sim {f['sim_time']:.1f} s, {f['real_time_factor']:.2f}x real time, heel strikes L "
+            f"{f['heel_strikes_left']} R {f['heel_strikes_right']}, missed ticks {f['missed_ticks']}/"
+            f"{f['counted_ticks']}, latency median {f['latency_median_ms']:.2f} ms p99 {f['latency_p99_ms']:.2f} ms")
+
+    def close(self) -> None:
+        """Print the summary line (the graph benchmark parses it)."""
+        f = self._figures()
+        print("sim_node summary: " + " ".join(f"{k}={_fmt(v)}" for k, v in f.items()), flush=True)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return str(bool(v)).lower()
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    return f"{float(v):.4g}"
+
+
+def _muscle_dict(path: str) -> dict:
+    import yaml  # noqa: PLC0415
+
+    with open(path, encoding="utf-8") as fh:
+        doc = yaml.safe_load(fh) or {}
+    if isinstance(doc, dict) and "muscle" in doc:
+        return dict(doc["muscle"])
+    for v in (doc.values() if isinstance(doc, dict) else ()):
+        if isinstance(v, dict) and "muscle" in (v.get("ros__parameters") or {}):
+            return dict(v["ros__parameters"]["muscle"])
+    raise ValueError(f"muscle_file {path}: no 'muscle' mapping found")
+
+
+def main(args=None) -> int:
+    return run_node(SimNode, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
