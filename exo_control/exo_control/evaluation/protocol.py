@@ -182,14 +182,15 @@ class ExperimentConfig:
         return out
 
     def trials(self) -> list[TrialSpec]:
-        """Every batch trial of the protocol, in a stable order (long main settings first)."""
+        """Every batch trial of the protocol in a stable order: the first seed of every setting first, so that an
+        interrupted run already covers every table and claim once."""
         out = []
-        for st in self.settings():
-            for seed in range(int(self.seed_base), int(self.seed_base) + st.seeds):
+        for rank, st in enumerate(self.settings()):
+            for k, seed in enumerate(range(int(self.seed_base), int(self.seed_base) + st.seeds)):
                 for ctrl, mode in st.conditions:
-                    out.append(TrialSpec(st.name, ctrl, mode, seed, float(st.duration), float(st.drop),
-                                         sim=dict(st.sim), pipeline=copy.deepcopy(st.pipeline)))
-        return out
+                    out.append(((k, rank), TrialSpec(st.name, ctrl, mode, seed, float(st.duration), float(st.drop),
+                                                     sim=dict(st.sim), pipeline=copy.deepcopy(st.pipeline))))
+        return [spec for _, spec in sorted(out, key=lambda x: x[0])]
 
     def graph_trials(self) -> list[TrialSpec]:
         """Graph runs: the nominal conditions on ``graph_seeds`` seeds, ``graph_duration`` s each."""

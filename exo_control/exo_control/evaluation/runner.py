@@ -57,8 +57,9 @@ class ProgressBar:
     """One line ``[#####.....] 42 % 1234/2900 sim-s  3/47 trials  eta 12:03`` on a TTY (``\\r``), else a line
     every ``line_period`` s."""
 
-    def __init__(self, total: float, n_trials: int, out: TextIO = sys.stderr, width: int = 30,
+    def __init__(self, total: float, n_trials: int, out: TextIO | None = None, width: int = 30,
                  line_period: float = 15.0) -> None:
+        out = sys.stderr if out is None else out
         self.total, self.n_trials, self.out, self.width = max(total, 1e-9), n_trials, out, width
         self.t0 = time.monotonic()
         self.tty = hasattr(out, "isatty") and out.isatty()
@@ -87,9 +88,10 @@ class ProgressBar:
             self.out.flush()
 
 
-def run_trials(specs: Sequence[TrialSpec], out_dir: str | Path, workers: int = 2, out: TextIO = sys.stderr,
+def run_trials(specs: Sequence[TrialSpec], out_dir: str | Path, workers: int = 2, out: TextIO | None = None,
                force: bool = False) -> RunReport:
     """Run every spec not yet finished in ``out_dir``; returns what was done, skipped and failed."""
+    out = sys.stderr if out is None else out
     if not 1 <= workers <= 2:
         raise ValueError("workers must be 1 or 2 (2 cores shared by everyone)")
     out_dir = Path(out_dir)
@@ -168,6 +170,10 @@ def run_trials(specs: Sequence[TrialSpec], out_dir: str | Path, workers: int = 2
         out.write("\ninterrupted: finished trials are saved; run the same command again to resume\n")
         for f in futures:
             f.cancel()
+        # the trials in flight are lost anyway: stop our own workers (by PID) instead of waiting for them
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            if proc.is_alive():
+                proc.terminate()
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         manager.shutdown()
