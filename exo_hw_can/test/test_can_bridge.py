@@ -332,7 +332,8 @@ def test_command_watchdog_zero_torque_then_quick_stop(rig):
     cfg = lb.bridge.safety.config
     dt = safe_time(lb, t_last + cfg.command_timeout)
     assert dt <= 2 * PERIOD, f"stale -> zero torque took {dt * 1e3:.1f} ms after the timeout"
-    assert all(d.state == State.OPERATION_ENABLED for d in lb.bridge.status().drives)   # zero torque first
+    rec = lb.emulator.first_safe_sync(t_last + cfg.command_timeout)
+    assert all(st == State.OPERATION_ENABLED for st in rec.states), rec     # zero torque first, still enabled
     assert wait_for(lambda: all(d.state == State.QUICK_STOP_ACTIVE for d in lb.bridge.status().drives), 1.0)
     assert any("watchdog" in r for r in lb.bridge.safety.latched)
 
@@ -362,5 +363,9 @@ def test_bad_commands_never_reach_the_drives(rig):
     assert rec2.target_pm[0] != lim.permille(1.0) and rec2.target_pm[1] != lim.permille(2.0)   # old or watchdog 0
     p, _ = settle(["left_ankle"], [3.0])
     assert "unknown joint 'left_ankle'" in p[0]
+    assert br.reset()[0] if br.safety.safe else True                  # (a slow machine may have let it go stale)
+    assert br.wait_enabled(2.0)
+    br.command(NAMES, [1.0, 2.0, 3.0, 4.0])
     p, rec = settle(["right_knee"], [-7.0])                     # a subset: the latest per joint is kept
     assert p == [] and rec.applied[3] == pytest.approx(-7.0, abs=0.05)
+    assert rec.applied[0] in (0.0, pytest.approx(1.0, abs=0.05))     # kept, or zero once stale (watchdog)
