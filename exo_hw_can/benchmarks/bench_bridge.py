@@ -66,6 +66,56 @@ def serve_emulator(port: int, rate: float) -> None:
         b.shutdown()
 
 
+def cycle_cost(n: int = 2000) -> dict:
+    """CPU cost of the bridge's own work per cycle (no emulator, a bus that drops frames): tick (supervision,
+    safety decision, 4 RPDOs, SYNC), parsing the 8 drive TPDOs (with the joint sample), one 4-joint command."""
+    import can  # noqa: PLC0415
+    from exo_hw_can.core.cia402 import State  # noqa: PLC0415
+
+    class NullBus(can.BusABC):
+        def __init__(self):
+            super().__init__(channel="null")
+
+        def send(self, msg, timeout=None):
+            pass
+
+        def _recv_internal(self, timeout):
+            return None, False
+
+    bus = NullBus()
+    b = CanBridge(bus, default_config(500.0, hub=False), default_safety(), log=lambda s: None,
+                  on_sample=lambda s: None)
+    b.operational = True
+    for d in b.drives:
+        d.armed, d.state = True, State.OPERATION_ENABLED
+    t1, t2 = b.tpdos
+    frames = []
+    for d in b.drives:
+        frames.append(can.Message(arbitration_id=t1.cob_id(d.node_id), data=t1.pack(1000, 0x0637, 10),
+                                  is_extended_id=False))
+        frames.append(can.Message(arbitration_id=t2.cob_id(d.node_id), data=t2.pack(5000, -20),
+                                  is_extended_id=False))
+    tt, tf, tc = [], [], []
+    for _ in range(n):
+        for d in b.drives:
+            d.last_heartbeat = time.monotonic()
+        a = time.perf_counter()
+        b.tick()
+        tt.append(time.perf_counter() - a)
+        a = time.perf_counter()
+        for f in frames:
+            b._on_frame(f)
+        tf.append(time.perf_counter() - a)
+        a = time.perf_counter()
+        b.command(NAMES, CMD)
+        tc.append(time.perf_counter() - a)
+    bus.shutdown()
+    med = {k: float(np.median(v)) * 1e6 for k, v in (("tick", tt), ("tpdos", tf), ("command", tc))}
+    med["total"] = med["tick"] + med["tpdos"] + med["command"]
+    med["faults"] = list(b.safety.latched)
+    return med
+
+
 def run_rate(rate: float, seconds: float, cross: bool, port: int) -> dict:
     cfg = default_config(rate, bus_load_ceiling=10.0, max_missed_cycles=3)
     budget_load = None
@@ -145,6 +195,10 @@ def main(argv=None) -> int:
         return 0
     sys.setswitchinterval(0.0005)
     mode = "cross-process (TCP relay, serial_fast)" if ns.cross_process else "in-process (virtual bus)"
+    c = cycle_cost()
+    print(f"bridge CPU per cycle (median): tick {c['tick']:.0f} us, 8 TPDOs + sample {c['tpdos']:.0f} us, "
+          f"command {c['command']:.0f} us = {c['total']:.0f} us -> {100 * c['total'] * 1e-6 * 500:.0f} % of a core "
+          f"at 500 Hz{'  FAULTS ' + str(c['faults']) if c['faults'] else ''}")
     print(f"bench_bridge: 4 emulated drives + sensor hub, {mode}, {ns.seconds:.1f} s per rate; "
           f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     rows = []

@@ -35,7 +35,7 @@ def one(kind: str, rate: float, max_missed: int) -> float:
         if holder["on"] and "b" in holder:
             holder["b"].command(NAMES, CMD)
 
-    cfg = default_config(rate, heartbeat_period=0.01, heartbeat_timeout=0.04, max_missed_cycles=max_missed)
+    cfg = default_config(rate, heartbeat_period=0.02, heartbeat_timeout=0.06, max_missed_cycles=max_missed)
     lb = build_loopback(cfg, default_safety(command_timeout=0.03, quick_stop_delay=0.1), on_sample=on_sample)
     holder["b"] = lb.bridge
     try:
@@ -52,7 +52,7 @@ def one(kind: str, rate: float, max_missed: int) -> float:
             t0 = emu.silence(2)
             joints = [0, 1, 3]
         elif kind == "heartbeat":
-            t0 = emu.mute_heartbeat(0) + cfg.heartbeat_timeout      # from the consumer timeout
+            t0 = emu.mute_heartbeat(0) + cfg.heartbeat_timeout     # from the consumer timeout
         elif kind == "bus_passive":
             t0 = emu.inject_bus_error("passive")
         elif kind == "bus_off":
