@@ -1,0 +1,172 @@
+"""hot_path: the WECC hot path composed into ONE process: gait-state machine, estimator, haptic renderer and one
+controller, still separate nodes with their usual names, spun by one executor (DESIGN.md, "Rates and budgets").
+
+    ros2 run exo_control hot_path --ros-args \\
+        --params-file $(exo_config)/params/hot_path.yaml --params-file $(exo_config)/params/gait_state.yaml \\
+        --params-file $(exo_config)/params/estimator.yaml --params-file $(exo_config)/params/haptic_renderer.yaml \\
+        --params-file $(exo_config)/params/wecc.yaml
+
+What it is: a fixed component container. The process holds a small ``hot_path`` node (like the ComponentManager
+node of a ROS 2 component container) whose parameters choose the controller (``controller``: wecc | simplified |
+no_drive) and the executor (``executor``: events = rclpy.experimental.EventsExecutor, the default, or
+single_threaded), plus the four composed nodes, named ``gait_state_node``, ``estimator_node``,
+``haptic_renderer_node`` and ``wecc_node`` / ``simplified_node`` / ``no_drive_node``: the params files of the
+separate executables apply unchanged (each file's section matches its node), and so do the topics.
+
+Command-line arguments apply to the whole process, as in any ROS 2 container: ``-r joint_torque_cmd:=x`` remaps
+the topic in every node, ``-r wecc_node:joint_torque_cmd:=x`` in one node only, ``-p estimator_node:mode:=...`` sets
+one node's parameter. Do not use a bare ``-r __node:=name`` (it would give all five nodes the same name); use
+``-r wecc_node:__node:=name`` for one node.
+
+Why one process: a sample reaches all four nodes in one DDS delivery inside the process, and there is no scheduler
+hand-off between processes on the 2-core machine; rates and figures: docs/rates.md. Why the controller is added to
+the executor first: on each joint_states sample its tick is dispatched first (lowest sample -> command latency), and
+it uses the estimate and tau* of the previous sample, exactly as in the graph of separate processes (the estimate
+"normally one tick old", exo_control.nodes.torque_cmd_node) and as the batch ControlPipeline reproduces it.
+
+Start-up and shutdown follow exo_common.node_util.run_node for several nodes: any node failing to construct (bad
+parameter: exit code 2) destroys those already made; Ctrl-C/SIGINT or SIGTERM stops the executor, each node's
+``close()`` (if any) is called, the nodes are destroyed in reverse order and rclpy is shut down.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import rclpy
+from exo_common.node_util import ParameterError, declare
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+NODE_NAME = "hot_path"
+CONTROLLERS: tuple[str, ...] = ("wecc", "simplified", "no_drive")
+EXECUTORS: tuple[str, ...] = ("events", "single_threaded")
+#: [s] longest wait of one spin_once: bounds the reaction to a signal when idle
+SPIN_TIMEOUT = 0.1
+
+
+def controller_class(name: str) -> type[Node]:
+    """The controller node class for ``controller`` = wecc | simplified | no_drive."""
+    if name == "wecc":
+        from exo_control.nodes.wecc_node import WeccNode
+        return WeccNode
+    if name == "simplified":
+        from exo_control.nodes.simplified_node import SimplifiedNode
+        return SimplifiedNode
+    if name == "no_drive":
+        from exo_control.nodes.no_drive_node import NoDriveNode
+        return NoDriveNode
+    raise ParameterError(f"parameter 'controller' = {name!r}: must be one of {', '.join(CONTROLLERS)}")
+
+
+def composed_node_classes(controller: str) -> list[type[Node]]:
+    """The composed nodes in executor order: the controller first (see the module docstring), then the haptic
+    renderer, the estimator and the gait-state machine."""
+    from exo_estimation.nodes.estimator_node import EstimatorNode
+    from exo_estimation.nodes.gait_state_node import GaitStateNode
+
+    from exo_control.nodes.haptic_renderer_node import HapticRendererNode
+
+    return [controller_class(controller), HapticRendererNode, EstimatorNode, GaitStateNode]
+
+
+def make_executor(kind: str, context=None):
+    """``events``: rclpy.experimental.EventsExecutor (callbacks dispatched from C++ on each event, no wait-set
+    rebuild per spin); ``single_threaded``: rclpy's SingleThreadedExecutor."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == "single_threaded":
+        return SingleThreadedExecutor(context=context)
+    raise ParameterError(f"parameter 'executor' = {kind!r}: must be one of {', '.join(EXECUTORS)}")
+
+
+class HotPathNode(Node):
+    """The container's own node: holds the composition parameters and reports what it composed."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(NODE_NAME, **kwargs)
+        self.controller = declare(self, "controller", "wecc", "controller composed into the hot path (the same "
+                                  "node and params file as its separate executable)", choices=CONTROLLERS,
+                                  read_only=True)
+        self.executor_kind = declare(self, "executor", "events", "events (rclpy.experimental.EventsExecutor) or "
+                                     "single_threaded (rclpy SingleThreadedExecutor)", choices=EXECUTORS,
+                                     read_only=True)
+
+
+class HotPath:
+    """The composed process: the container node, the four nodes and their executor (usable in-process too)."""
+
+    def __init__(self, context=None) -> None:
+        self.context = context
+        self.nodes: list[Node] = []
+        self.executor = None
+        try:
+            self.host = HotPathNode(context=context)
+            self.nodes.append(self.host)
+            for cls in composed_node_classes(self.host.controller):
+                self.nodes.append(cls(context=context))
+            self.executor = make_executor(self.host.executor_kind, context)
+            for node in self.nodes[1:] + [self.host]:
+                self.executor.add_node(node)
+        except BaseException:
+            self.close()
+            raise
+        names = ", ".join(n.get_name() for n in self.nodes[1:])
+        self.host.get_logger().info(f"hot path ready: {names} on one {self.host.executor_kind} executor")
+
+    def spin(self, timeout_sec: float = SPIN_TIMEOUT) -> None:
+        """Spin until the context shuts down (SIGTERM: ExternalShutdownException) or Ctrl-C (KeyboardInterrupt).
+
+        A loop of ``spin_once(timeout)`` rather than ``spin()``: measured here with rclpy 7.1.6, the EventsExecutor's
+        ``spin()`` without a timeout keeps 40-60 % of a core busy while idle and returns neither on SIGINT/SIGTERM
+        nor on context shutdown; ``spin_once(timeout)`` idles at < 1 % and returns on both. The loop costs one
+        Python call per callback, and the same loop serves the SingleThreadedExecutor."""
+        context = self.host.context
+        while context.ok():
+            self.executor.spin_once(timeout_sec=timeout_sec)
+
+    def close(self) -> None:
+        """Stop the executor, close and destroy every node (reverse order). Safe to call twice."""
+        if self.executor is not None:
+            try:
+                self.executor.shutdown()
+            except Exception as exc:  # never hide the reason we are closing
+                print(f"[warn] executor shutdown failed: {exc}", file=sys.stderr)
+            self.executor = None
+        while self.nodes:
+            node = self.nodes.pop()
+            close = getattr(node, "close", None)
+            if callable(close):
+                try:
+                    close()
+                except Exception as exc:
+                    print(f"[warn] {node.get_name()}: close failed: {exc}", file=sys.stderr)
+            node.destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args if args is not None else sys.argv)
+    hot = None
+    code = 0
+    try:
+        hot = HotPath()
+        hot.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except ParameterError as exc:
+        print(f"[error] {exc}", file=sys.stderr)
+        code = 2
+    finally:
+        if hot is not None:
+            hot.close()
+        try:
+            rclpy.try_shutdown()
+        except Exception:  # try_shutdown can race the signal handler (ENV.md)
+            pass
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
