@@ -500,6 +500,7 @@ class CanBridge:
                                is_extended_id=False))
 
     def _send(self, msg: can.Message) -> None:
+        failed = None
         with self._tx_lock:
             try:
                 self.bus.send(msg)
@@ -509,8 +510,10 @@ class CanBridge:
                 self._send_failures += 1
                 if self._send_failures >= self.config.max_send_failures:
                     self._send_failures = 0
-                    with self._lock:
-                        self._trip(f"CAN transmit failing ({exc})", None, send=False)
+                    failed = exc
+        if failed is not None:              # outside the transmit lock: lock order is always _lock -> _tx_lock
+            with self._lock:
+                self._trip(f"CAN transmit failing ({failed})", None, send=False)
 
     def _trip(self, reason: str, node: _Node | None, send: bool = True) -> None:
         """A fault: latch it, mark the node's data invalid, send the safe state to every drive now."""
