@@ -38,6 +38,7 @@ wecc_experiment:
     # --- claim thresholds (pass/fail) ------------------------------------------------------------------------
     swing_tolerance: 0.02     # [Nm/kg] "similar in swing" / "about the same" (issue 4)
     c3_band: [0.10, 0.20]     # C3: neglected inertia share "order 10-20 %"
+    c3_lowpass_hz: 10.0       # C3: low-pass on M qdd as the paper processed accelerations (§3.3); raw also shown
     c4_tolerance: 0.2         # C4: mean |estimate(gamma=0) - estimate| / mean |estimate| in double stance
     c8_peak_window: 0.1       # C8: simplified stance-error peak within this share of the cycle of single-stance end
     c9_limit: 15.0            # [Nm] C9: |tau*| bound (Fig. 7)

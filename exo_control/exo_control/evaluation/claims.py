@@ -100,12 +100,17 @@ def c3(res: Results, cfg: Any, setting: str) -> Claim:
     if not ine:
         return _not_run("C3", st, "≈ 14 % (order 10-20 %)", "/".join(key))
     ine, tot = np.nanmean(np.array(ine), axis=0), np.nanmean(np.array(tot), axis=0)
+    ine_lp = np.nanmean(np.array(res.figure(key, "c3_inertial_lp")), axis=0)
+    tot_lp = np.nanmean(np.array(res.figure(key, "c3_total_lp")), axis=0)
     joints = float(ine[1:].sum() / tot[1:].sum())
+    joints_lp = float(ine_lp[1:].sum() / tot_lp[1:].sum())
     lo, hi = cfg.c3_band
-    checks = [(f"joints' ratio within {lo:.0%}-{hi:.0%}", bool(lo <= joints <= hi))]
-    per = ", ".join(f"{n} {i / t:.0%}" for n, i, t in zip(("backpack", "LH", "LK", "RH", "RK"), ine, tot))
-    return Claim("C3", st, "≈ 14 %", f"joints {joints:.1%} ({per}); WECC transparency, true motion", _verdict(checks),
-                 checks, "q̈ by central differences of the true velocity; rotor inertia excluded (link side)")
+    checks = [(f"joints' ratio ({cfg.c3_lowpass_hz:g} Hz low-passed M q̈, the paper's processing) within "
+               f"{lo:.0%}-{hi:.0%}", bool(lo <= joints_lp <= hi))]
+    per = ", ".join(f"{n} {i / t:.0%}" for n, i, t in zip(("backpack", "LH", "LK", "RH", "RK"), ine_lp, tot_lp))
+    return Claim("C3", st, "≈ 14 %", f"joints {joints_lp:.1%} low-passed ({per}); {joints:.1%} unfiltered; WECC "
+                 "transparency, true motion", _verdict(checks), checks,
+                 "q̈ by central differences of the true velocity; rotor inertia excluded (link side)")
 
 
 def c4(res: Results, cfg: Any, setting: str) -> Claim:

@@ -97,6 +97,7 @@ class ExperimentConfig:
     swing_tolerance: float = 0.02
     c4_tolerance: float = 0.2
     c3_band: list = field(default_factory=lambda: [0.10, 0.20])
+    c3_lowpass_hz: float = 10.0
     c8_peak_window: float = 0.1
     c9_limit: float = 15.0
     c13_ratio: float = 0.5

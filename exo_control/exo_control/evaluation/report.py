@@ -197,10 +197,10 @@ def plot_cycles(res: Results, setting: str, source: str, path: Path) -> Path | N
                 ax.plot(x, m, color=COLOR[ctrl], label=f"{LABEL[ctrl]} (n={c.shape[0]})")
                 ax.fill_between(x, m - sd, m + sd, color=COLOR[ctrl], alpha=0.2, lw=0)
                 shares += [s.figures.get("stance_share", np.nan) for s in res.groups[key]]
-                if mode == "rendering" and ctrl == "wecc":
-                    des = [s.curves["desired"][joint] for s in res.groups[key] if s.curves["desired"][joint].size]
+                if mode == "rendering":
+                    des += [s.curves["desired"][joint] for s in res.groups[key] if s.curves["desired"][joint].size]
             if des:
-                ax.plot(x, np.concatenate(des).mean(axis=0), "k--", lw=1.2, label="τ* (WECC trials)")
+                ax.plot(x, np.concatenate(des).mean(axis=0), "k--", lw=1.2, label="τ* (mean, all trials)")
             if shares and np.isfinite(np.nanmean(shares)):
                 ax.axvline(100 * np.nanmean(shares), color="k", lw=0.6, alpha=0.5)
             ax.axhline(0, color="k", lw=0.4)
@@ -213,7 +213,7 @@ def plot_cycles(res: Results, setting: str, source: str, path: Path) -> Path | N
     fig.suptitle(f"Interaction torque, setting '{setting}', {SOURCE_LABEL[source]}", fontsize=10)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path
 
@@ -252,6 +252,6 @@ def plot_c11(res: Results, cfg: Any, path: Path, traces: dict[str, tuple[np.ndar
         ax.legend(fontsize=7)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=80)
     plt.close(fig)
     return path

@@ -52,6 +52,16 @@ def oscillation_index(cmd: np.ndarray, dt: float, band_hz: float) -> tuple[float
     return float(spec[hf].sum() / total), peak
 
 
+def lowpass_zero_phase(x: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
+    """2nd-order Butterworth low-pass applied forward and backward (scipy.signal.filtfilt) along axis 0."""
+    from scipy.signal import butter, filtfilt
+
+    if cutoff_hz <= 0 or x.shape[0] < 16:
+        return np.array(x, dtype=float)
+    b, a = butter(2, cutoff_hz * 2.0 * dt)
+    return filtfilt(b, a, x, axis=0)
+
+
 def early_double_stance(phases, first: int) -> dict[str, list[tuple[int, int]]]:
     """Per leg: windows from its heel strike to the other leg's toe-off (the loading response)."""
     out = {}
@@ -106,10 +116,17 @@ def summarize_trial(log: Any, cfg: Any) -> TrialSummary:
     sel = slice(first, None)
     # C3: neglected inertia M q̈ against the total M q̈ + b + g (mean absolute, scored window, stance models)
     if "inertial" in log:
-        ine, tot = np.abs(log["inertial"][sel]), np.abs(log["dyn_total"][sel])
-        ok = np.all(np.isfinite(ine), axis=1) & np.all(np.isfinite(tot), axis=1)
-        f["c3_inertial"] = np.mean(ine[ok], axis=0).tolist() if ok.any() else [float("nan")] * 5
-        f["c3_total"] = np.mean(tot[ok], axis=0).tolist() if ok.any() else [float("nan")] * 5
+        raw_i, raw_t = log["inertial"], log["dyn_total"]
+        ok = np.all(np.isfinite(raw_i), axis=1) & np.all(np.isfinite(raw_t), axis=1)
+        ok[:first] = False
+        f["c3_inertial"] = np.mean(np.abs(raw_i[ok]), axis=0).tolist() if ok.any() else [float("nan")] * 5
+        f["c3_total"] = np.mean(np.abs(raw_t[ok]), axis=0).tolist() if ok.any() else [float("nan")] * 5
+        # the paper's processing of accelerations (§3.3: numerical difference, then a 10 Hz low-pass): the same
+        # ratio with M q̈ low-passed at c3_lowpass_hz (zero phase), which removes the heel-strike impact spikes
+        filt = lowpass_zero_phase(np.where(np.isfinite(raw_i), raw_i, 0.0), log.dt, cfg.c3_lowpass_hz)
+        tot_f = raw_t - raw_i + filt
+        f["c3_inertial_lp"] = np.mean(np.abs(filt[ok]), axis=0).tolist() if ok.any() else [float("nan")] * 5
+        f["c3_total_lp"] = np.mean(np.abs(tot_f[ok]), axis=0).tolist() if ok.any() else [float("nan")] * 5
     # C4: γ = 0 vs measured γ, double stance samples of the paper-method estimate
     if "paper_est_g0" in log:
         ds = (log["gait_state"][sel] == DOUBLE_STANCE)
