@@ -49,6 +49,8 @@ class TrialSpec:
     stiffness: bool = True                           # False: kinematic-only (C14)
     estop_at: float | None = None                    # trigger an e-stop at this time (C15)
     stop_on_safety: bool = True                      # S7/S8 trip the latch (True) or are only counted
+    plant: str = "rig"                               # "rig" (the paper's hip-fixed rig) or "exo_sim" (ExoSim)
+    sim: dict = field(default_factory=dict)          # SimConfig overrides for plant="exo_sim"
     label: str = ""
 
 
@@ -71,6 +73,7 @@ class TrialLog:
     fatigue: np.ndarray    # (4) at the end
     recruit_flat: float    # fraction of stimulated time with s at 0 or 1 (B_m ≈ 0, §7.2 item 7)
     stop_reasons: tuple = ()
+    period: float = 2.0    # [s] stride period of the reference used
 
 
 def _merge_muscle(base: dict, over: dict) -> dict:
@@ -86,15 +89,25 @@ def _merge_muscle(base: dict, over: dict) -> dict:
 def build(spec: TrialSpec):
     """Construct (reference, controller, allocator, rig, sequencer, limits) for a trial."""
     ctrl_cfg = FesControllerConfig.from_dict(spec.controller)
-    ref = GaitReference.for_speed(spec.speed_mph)
     alloc_cfg = AllocatorConfig.from_dict(spec.allocator)
     limits = SafetyLimits.from_dict(spec.safety)
     muscles = MuscleParams.from_dict(_merge_muscle({}, spec.muscle))
-    rig_p = RigParams.from_dict({"drive_torque_per_amp": alloc_cfg.torque_per_amp_knee, **spec.rig})
-    cable = CableParams.from_dict({"joint_gain": alloc_cfg.torque_per_amp_knee, **spec.cable})
+    if spec.plant == "exo_sim":
+        from .exosim_plant import ExoSimPlant
+
+        if alloc_cfg.topology != "bidirectional":
+            raise ValueError("plant exo_sim has joint drives: use topology bidirectional")
+        rig = ExoSimPlant(_merge_muscle({}, spec.muscle), spec.seed, spec.sim)
+        ref = rig.reference()
+    elif spec.plant == "rig":
+        ref = GaitReference.for_speed(spec.speed_mph)
+        rig_p = RigParams.from_dict({"drive_torque_per_amp": alloc_cfg.torque_per_amp_knee, **spec.rig})
+        cable = CableParams.from_dict({"joint_gain": alloc_cfg.torque_per_amp_knee, **spec.cable})
+        rig = FesRig(rig_p, muscles, alloc_cfg.topology, cable, ref, spec.speed_mph * MPH, seed=spec.seed)
+    else:
+        raise ValueError(f"plant must be 'rig' or 'exo_sim', got {spec.plant!r}")
     ctrl = HybridFesController(ctrl_cfg, ref)
     alloc = StimAllocator(alloc_cfg, limits)
-    rig = FesRig(rig_p, muscles, alloc_cfg.topology, cable, ref, spec.speed_mph * MPH, seed=spec.seed)
     seq = StartupSequencer(spec.kinematic_delay, spec.stiffness_delay, spec.stiffness)
     return ref, ctrl, alloc, rig, seq, limits
 
@@ -147,7 +160,7 @@ def run_trial(spec: TrialSpec, progress=None) -> TrialLog:
         log.sigma_e[k] = out.sigma_e
         log.rhs[k] = rig.heel_strike[1]
         log.stopped[k] = out.safe_state
-        rec = rig.muscles.recruitment
+        rec = rig.muscles.recruitment if rig.muscles is not None else (0.0,) * 4
         for i in range(4):
             if out.stim.pulse_width[i] > 0:
                 stim_on += 1
@@ -155,9 +168,10 @@ def run_trial(spec: TrialSpec, progress=None) -> TrialLog:
                     flat += 1
         if progress is not None and k % 1000 == 0:
             progress(k / n)
-    log.fatigue = rig.muscles.fatigue
+    log.fatigue = rig.muscles.fatigue if rig.muscles is not None else np.ones(4)
     log.recruit_flat = flat / max(stim_on, 1)
     log.stop_reasons = tuple(alloc.latch.reasons)
+    log.period = ref.period
     if progress is not None:
         progress(1.0)
     return log
@@ -179,6 +193,12 @@ def trial_metrics(log: TrialLog, spec: TrialSpec, period: float, dt: float = 1e-
     """Table 2 metrics per leg (§6) + the checks that need one trial's samples (C1-C4, C10-C13, C15, C16)."""
     # cycles start at right heel strike; analysis from the 6th cycle after the belt reached steady speed
     rhs = np.flatnonzero(log.rhs)
+    if rhs.size:  # debounce contact chatter: a heel strike at least half a stride after the previous one
+        keep = [rhs[0]]
+        for k in rhs[1:]:
+            if k - keep[-1] >= 0.5 * period / dt:
+                keep.append(k)
+        rhs = np.array(keep)
     steady = ramp_cycles * period
     after = rhs[log.t[rhs] >= steady] if rhs.size else rhs
     if after.size >= 7:

@@ -80,7 +80,8 @@ class GaitReference:
 
     def __init__(self, period: float, hip_deg: np.ndarray = NORMATIVE_HIP_DEG,
                  knee_deg: np.ndarray = NORMATIVE_KNEE_DEG, phase: np.ndarray = NORMATIVE_PHASE,
-                 harmonics: int = 8, indexing: str = "time", knee_scale: float = 1.0, t0: float = 0.0) -> None:
+                 harmonics: int = 8, indexing: str = "time", knee_scale: float = 1.0, t0: float = 0.0,
+                 joints: list[FourierSeries] | None = None) -> None:
         if not (math.isfinite(period) and period > 0.2):
             raise ValueError(f"GaitReference: stride period must be > 0.2 s, got {period}")
         if indexing not in ("time", "phase"):
@@ -88,8 +89,27 @@ class GaitReference:
         self.period = float(period)
         self.indexing = indexing
         self.t0 = float(t0)
-        self.hip = FourierSeries.fit(phase, np.radians(hip_deg), harmonics)
-        self.knee = FourierSeries.fit(phase, np.radians(knee_deg) * knee_scale, harmonics)  # flexion positive
+        if joints is not None:  # one series per joint, project convention, phase 0 = this reference's t0
+            if len(joints) != 4:
+                raise ValueError("GaitReference: need 4 joint series")
+            self._joints = [(joints[j], 0.0, 1.0) for j in range(4)]
+        else:
+            hip = FourierSeries.fit(phase, np.radians(hip_deg), harmonics)
+            knee = FourierSeries.fit(phase, np.radians(knee_deg) * knee_scale, harmonics)  # flexion positive
+            # left leg half a cycle behind the right one; knee flexion is NEGATIVE in this project
+            self._joints = [(hip, 0.5, 1.0), (knee, 0.5, -1.0), (hip, 0.0, 1.0), (knee, 0.0, -1.0)]
+
+    @staticmethod
+    def from_cycle(period: float, q_cycle: np.ndarray, harmonics: int = 8, indexing: str = "time",
+                   t0: float = 0.0) -> "GaitReference":
+        """Reference from a recorded cycle (D13): ``q_cycle`` [N, 4] rad in this project's convention, sampled
+        at N equal phase steps from t0 (e.g. a passive-mode pre-trial, or a simulator's reference gait)."""
+        q_cycle = np.asarray(q_cycle, float)
+        if q_cycle.ndim != 2 or q_cycle.shape[1] != 4:
+            raise ValueError("GaitReference.from_cycle: q_cycle must be [N, 4]")
+        ph = np.arange(q_cycle.shape[0]) / q_cycle.shape[0]
+        series = [FourierSeries.fit(ph, q_cycle[:, j], harmonics) for j in range(4)]
+        return GaitReference(period, harmonics=harmonics, indexing=indexing, t0=t0, joints=series)
 
     @staticmethod
     def for_speed(speed_mph: float, **kw) -> "GaitReference":
@@ -115,13 +135,9 @@ class GaitReference:
         q = np.empty(4)
         qd = np.empty(4)
         qdd = np.empty(4)
-        for leg, off in ((0, 0.5), (2, 0.0)):  # left leg half a cycle behind the right one
-            p = (ph - off) % 1.0
-            h, dh, ddh = self.hip.eval(p)
-            k, dk, ddk = self.knee.eval(p)
-            q[leg], qd[leg], qdd[leg] = h, dh * rate, ddh * rate * rate
-            # knee flexion is NEGATIVE in this project (exo_common.joints)
-            q[leg + 1], qd[leg + 1], qdd[leg + 1] = -k, -dk * rate, -ddk * rate * rate
+        for j, (series, off, sign) in enumerate(self._joints):
+            x, dx, ddx = series.eval((ph - off) % 1.0)
+            q[j], qd[j], qdd[j] = sign * x, sign * dx * rate, sign * ddx * rate * rate
         return ReferenceSample(q, qd, qdd, ph)
 
     def bounds(self, n: int = 400) -> dict[str, float]:

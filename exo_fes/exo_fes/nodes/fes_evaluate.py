@@ -24,7 +24,6 @@ from pathlib import Path
 import numpy as np
 
 from exo_fes.core.evaluate import PAPER, TrialSpec, run_trial, trial_metrics, with_delay
-from exo_fes.core.trajectory import GaitReference
 
 VARIANTS = {
     "paper": {},
@@ -45,7 +44,7 @@ def _run_one(job: tuple[str, dict, str]) -> tuple[str, dict]:
     spec = TrialSpec(**spec_d)
     t0 = time.perf_counter()
     log = run_trial(spec)
-    period = GaitReference.for_speed(spec.speed_mph).period
+    period = log.period
     res = trial_metrics(log, spec, period)
     res["wall_time"] = time.perf_counter() - t0
     res["name"] = name
@@ -84,7 +83,23 @@ def plan(args) -> dict[str, TrialSpec]:
     jobs["c15_estop"] = TrialSpec(speed_mph=0.8, seed=8, duration=12.0, estop_at=10.0, label="c15")
     jobs["cable_0.8mph"] = TrialSpec(speed_mph=0.8, seed=9, duration=min(60.0, args.duration),
                                      allocator={"topology": "cable"}, label="cable")
+    if args.exo_sim:
+        from exo_fes.core.exosim_plant import exosim_available
+
+        if not exosim_available():
+            print("[warn] --exo-sim: exo_sim.core.plant is not importable; skipped", file=sys.stderr)
+        else:
+            for variant, ctrl in VARIANTS.items():
+                jobs[f"exosim_{variant}"] = TrialSpec(speed_mph=0.8, seed=0, duration=args.exo_sim_duration,
+                                                      controller=ctrl, plant="exo_sim", label=f"exosim:{variant}")
     return jobs
+
+
+def _same_spec(saved: dict, spec: TrialSpec) -> bool:
+    """A finished trial counts when its recorded spec equals this one (fields added later at their defaults)."""
+    default = asdict(TrialSpec())
+    new = asdict(spec)
+    return all(saved.get(k, default[k]) == v for k, v in new.items())
 
 
 def _mean_sd(vals):
@@ -169,6 +184,14 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
     c["C15"] = bool(c15) and c15["c15_zero_from_estop_sample"] and c15["c15_latched"] and c15["c15_active_before"]
     c["C16"] = all(r["c16_fatigue_loss_max"] < 0.2 for r in main_p)
     summary["claims"] = c
+    ex = {n: r for n, r in results.items() if n.startswith("exosim_")}
+    if ex:
+        lines += ["", "## On the simulator's plant (exo_sim ExoSim, passive_leg, its own 3.0 s gait)", "",
+                  "| trial | RMS knee L/R (deg) | RMS hip L/R (deg) | stopped | pw at cap |", "|---|---|---|---|---|"]
+        for n, r in sorted(ex.items()):
+            lines.append(f"| {n} | {r['left_knee_rms']:.2f} / {r['right_knee_rms']:.2f} | {r['left_hip_rms']:.2f} / "
+                         f"{r['right_hip_rms']:.2f} | {r['stopped']} | {r['pw_at_cap_fraction']:.2f} |")
+        summary["exo_sim"] = {n: {k: r[k] for k in ("knee_rms", "hip_rms", "stopped")} for n, r in ex.items()}
     notes = {
         "C1": "no quad+ham overlap at any sample; one lead motor per joint (cable)",
         "C2": "pw ∈ {0} ∪ [20, PW_max]; amplitude 80 mA, 60 Hz fixed",
@@ -275,6 +298,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sweep-duration", type=float, default=60.0)
     ap.add_argument("--emd", type=float, nargs="+", default=[0.0, 0.025, 0.05, 0.1], help="delay sweep [s]")
     ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--exo-sim", action="store_true", help="also run both variants on exo_sim's ExoSim (passive_leg)")
+    ap.add_argument("--exo-sim-duration", type=float, default=60.0)
     ap.add_argument("--quick", action="store_true", help="1 seed, 40 s trials, 20 s sweep (smoke run)")
     ap.add_argument("--fresh", action="store_true", help="ignore finished trials in --out")
     args = ap.parse_args(argv)
@@ -292,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
         f = out / "trials" / f"{name}.json"
         if f.exists() and not args.fresh:
             old = json.loads(f.read_text())
-            if old.get("spec") == asdict(spec):
+            if _same_spec(old.get("spec") or {}, spec):
                 results[name] = old
                 continue
         todo.append((name, asdict(spec), str(out)))
