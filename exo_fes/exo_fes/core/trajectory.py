@@ -98,6 +98,16 @@ class GaitReference:
             knee = FourierSeries.fit(phase, np.radians(knee_deg) * knee_scale, harmonics)  # flexion positive
             # left leg half a cycle behind the right one; knee flexion is NEGATIVE in this project
             self._joints = [(hip, 0.5, 1.0), (knee, 0.5, -1.0), (hip, 0.0, 1.0), (knee, 0.0, -1.0)]
+        nh = max(js[0].a.size for js in self._joints)
+        self._w = 2.0 * np.pi * np.arange(1, nh + 1)
+        pad = [np.pad(js[0].a, (0, nh - js[0].a.size)) for js in self._joints]
+        padb = [np.pad(js[0].b, (0, nh - js[0].b.size)) for js in self._joints]
+        self._A, self._B = np.array(pad), np.array(padb)
+        self._Aw, self._Bw = self._A * self._w, self._B * self._w
+        self._Aww, self._Bww = self._Aw * self._w, self._Bw * self._w
+        self._a0 = np.array([js[0].a0 for js in self._joints])
+        self._off = np.array([js[1] for js in self._joints])
+        self._sign = np.array([js[2] for js in self._joints])
 
     @staticmethod
     def from_cycle(period: float, q_cycle: np.ndarray, harmonics: int = 8, indexing: str = "time",
@@ -132,12 +142,15 @@ class GaitReference:
         else:
             ph = self.phase_at(t)
             rate = 1.0 / self.period
-        q = np.empty(4)
-        qd = np.empty(4)
-        qdd = np.empty(4)
-        for j, (series, off, sign) in enumerate(self._joints):
-            x, dx, ddx = series.eval((ph - off) % 1.0)
-            q[j], qd[j], qdd[j] = sign * x, sign * dx * rate, sign * ddx * rate * rate
+        # all four joints at once: x = a0 + Σ a_n cos(2πnφ) + b_n sin(2πnφ) and its phase derivatives
+        arg = np.outer((ph - self._off) % 1.0, self._w)
+        c, s_ = np.cos(arg), np.sin(arg)
+        x = self._a0 + (self._A * c).sum(axis=1) + (self._B * s_).sum(axis=1)
+        dx = (self._Bw * c).sum(axis=1) - (self._Aw * s_).sum(axis=1)
+        ddx = -((self._Aww * c).sum(axis=1) + (self._Bww * s_).sum(axis=1))
+        q = self._sign * x
+        qd = self._sign * dx * rate
+        qdd = self._sign * ddx * (rate * rate)
         return ReferenceSample(q, qd, qdd, ph)
 
     def bounds(self, n: int = 400) -> dict[str, float]:
