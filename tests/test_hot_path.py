@@ -149,15 +149,36 @@ def test_hot_path_composes_answers_and_stops_on_sigint(graph, graph_env, domain_
         moving = [c for c in cmds if any(abs(v) > 1e-6 for v in c.torque)]
         # non-zero torque = the controller saw a valid gait state, estimate and tau* (bad input gives exact zeros)
         assert len(moving) >= 0.9 * len(cmds), f"{len(moving)} of {len(cmds)} commands are non-zero"
+        # Ctrl-C while samples keep arriving: the stop must come between callbacks, not inside one
+        assert proc.signal_step(0), "hot_path exited before SIGINT"
+        deadline = time.monotonic() + 10.0
+        k = 0
+        while proc.alive() and time.monotonic() < deadline:
+            feeder.send(k)
+            k += 1
+            feeder.spin_for(PERIOD)
     finally:
         feeder.close()
-    assert proc.signal_step(0), "hot_path exited before SIGINT"
-    deadline = time.monotonic() + 10.0
-    while proc.alive() and time.monotonic() < deadline:
-        time.sleep(0.05)
     assert not proc.alive(), "hot_path did not stop within 10 s of SIGINT"
     code = proc.finish()
     assert code == 0, f"exit code {code}: {proc.lines[-10:]}"
+    assert any("SIGINT: stopping the hot path" in line for line in proc.lines), proc.lines[-10:]
+    assert not any("Traceback" in line or "Exception in" in line for line in proc.lines), "\n".join(proc.lines[-20:])
+
+
+def test_hot_path_single_threaded_stops_on_sigterm(graph, graph_env):
+    proc = graph.start("hot_path", [_exe(), "--ros-args", *_params_all("no_drive"), "-p", "controller:=no_drive",
+                                    "-p", "executor:=single_threaded"], env=graph_env)
+    assert proc.wait_for_line("hot path ready", timeout=60.0), f"hot_path did not start: {proc.lines[-10:]}"
+    assert any("no_drive_node" in line and "single_threaded executor" in line for line in proc.lines)
+    time.sleep(0.5)
+    assert proc.signal_step(1), "hot_path exited before SIGTERM"
+    deadline = time.monotonic() + 10.0
+    while proc.alive() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not proc.alive(), "hot_path did not stop within 10 s of SIGTERM"
+    assert proc.finish() == 0, proc.lines[-10:]
+    assert any("SIGTERM: stopping the hot path" in line for line in proc.lines)
     assert not any("Traceback" in line for line in proc.lines), "\n".join(proc.lines[-20:])
 
 

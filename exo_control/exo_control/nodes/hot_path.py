@@ -15,29 +15,36 @@ separate executables apply unchanged (each file's section matches its node), and
 
 Command-line arguments apply to the whole process, as in any ROS 2 container: ``-r joint_torque_cmd:=x`` remaps
 the topic in every node, ``-r wecc_node:joint_torque_cmd:=x`` in one node only, ``-p estimator_node:mode:=...`` sets
-one node's parameter. Do not use a bare ``-r __node:=name`` (it would give all five nodes the same name); use
-``-r wecc_node:__node:=name`` for one node.
+one node's parameter (put it AFTER the ``--params-file`` arguments: the last value on the command line wins; a
+launch file's inline ``param`` values reach all five nodes, so use them only for names that mean the same in all,
+like ``dt`` or ``use_sim_time``, and params files otherwise). Do not use a bare ``-r __node:=name`` (it would give
+all five nodes the same name); use ``-r wecc_node:__node:=name`` for one node.
 
-Why one process: a sample reaches all four nodes in one DDS delivery inside the process, and there is no scheduler
-hand-off between processes on the 2-core machine; rates and figures: docs/rates.md. Why the controller is added to
-the executor first: on each joint_states sample its tick is dispatched first (lowest sample -> command latency), and
-it uses the estimate and tau* of the previous sample, exactly as in the graph of separate processes (the estimate
-"normally one tick old", exo_control.nodes.torque_cmd_node) and as the batch ControlPipeline reproduces it.
+Why one process: a sample reaches the four nodes without leaving the process (Fast DDS delivers within the
+participant) and there is no scheduler hand-off between processes on the 2-core machine; rates and figures:
+docs/rates.md. The controller node is added to the executor first: the SingleThreadedExecutor dispatches ready
+callbacks in that order, so its joint_states tick runs before the estimator's and renderer's (the EventsExecutor
+dispatches in arrival order). Either way it uses the estimate and tau* of the previous sample, as in the graph of
+separate processes (the estimate "normally one tick old", exo_control.nodes.torque_cmd_node) and as the batch
+ControlPipeline reproduces it.
 
 Start-up and shutdown follow exo_common.node_util.run_node for several nodes: any node failing to construct (bad
-parameter: exit code 2) destroys those already made; Ctrl-C/SIGINT or SIGTERM stops the executor, each node's
-``close()`` (if any) is called, the nodes are destroyed in reverse order and rclpy is shut down.
+parameter: exit code 2) destroys those already made; Ctrl-C/SIGINT or SIGTERM ends the spin loop between two
+callbacks (StopRequest), each node's ``close()`` (if any) is called, the nodes are destroyed in reverse order and
+rclpy is shut down; exit code 0.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
-from typing import Any
+from typing import Any, Callable
 
 import rclpy
 from exo_common.node_util import ParameterError, declare
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 NODE_NAME = "hot_path"
 CONTROLLERS: tuple[str, ...] = ("wecc", "simplified", "no_drive")
@@ -116,15 +123,15 @@ class HotPath:
         names = ", ".join(n.get_name() for n in self.nodes[1:])
         self.host.get_logger().info(f"hot path ready: {names} on one {self.host.executor_kind} executor")
 
-    def spin(self, timeout_sec: float = SPIN_TIMEOUT) -> None:
-        """Spin until the context shuts down (SIGTERM: ExternalShutdownException) or Ctrl-C (KeyboardInterrupt).
+    def spin(self, should_stop: Callable[[], bool] = lambda: False, timeout_sec: float = SPIN_TIMEOUT) -> None:
+        """Spin until ``should_stop()`` or the context shuts down.
 
         A loop of ``spin_once(timeout)`` rather than ``spin()``: measured here with rclpy 7.1.6, the EventsExecutor's
         ``spin()`` without a timeout keeps 40-60 % of a core busy while idle and returns neither on SIGINT/SIGTERM
         nor on context shutdown; ``spin_once(timeout)`` idles at < 1 % and returns on both. The loop costs one
         Python call per callback, and the same loop serves the SingleThreadedExecutor."""
         context = self.host.context
-        while context.ok():
+        while context.ok() and not should_stop():
             self.executor.spin_once(timeout_sec=timeout_sec)
 
     def close(self) -> None:
@@ -146,13 +153,36 @@ class HotPath:
             node.destroy_node()
 
 
+class StopRequest:
+    """SIGINT/SIGTERM only set a flag that the spin loop reads between callbacks. rclpy's own handlers would raise
+    KeyboardInterrupt inside whichever callback is running (the EventsExecutor then logs it as a callback failure)
+    or shut the context down under a callback that is publishing."""
+
+    def __init__(self) -> None:
+        self.signal: str | None = None
+        self._previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _on_signal(self, signum, _frame) -> None:
+        self.signal = signal.Signals(signum).name
+
+    def __call__(self) -> bool:
+        return self.signal is not None
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
 def main(args: list[str] | None = None) -> int:
-    rclpy.init(args=args if args is not None else sys.argv)
+    stop = StopRequest()
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     hot = None
     code = 0
     try:
         hot = HotPath()
-        hot.spin()
+        hot.spin(stop)
+        if stop.signal:
+            hot.host.get_logger().info(f"{stop.signal}: stopping the hot path")
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as exc:
@@ -163,8 +193,9 @@ def main(args: list[str] | None = None) -> int:
             hot.close()
         try:
             rclpy.try_shutdown()
-        except Exception:  # try_shutdown can race the signal handler (ENV.md)
+        except Exception:  # nothing left to do about a failed shutdown at exit
             pass
+        stop.restore()
     return code
 
 
