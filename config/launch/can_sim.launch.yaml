@@ -6,7 +6,8 @@ launch:
   - arg: {name: can_port, default: "29536", description: "TCP port of the emulated CAN bus relay on 127.0.0.1"}
   - arg: {name: rate, default: "333.33", description: "SYNC / control rate [Hz]"}
   - arg: {name: can_interface, default: "serial_fast", description: "serial_fast (chunked reads) or serial (python-can's own class; per-byte reads, too slow for 333 Hz on a loaded machine)"}
-  - arg: {name: max_missed_cycles, default: "6", description: "SYNCs without answer before a node counts as lost (emulated network on a shared machine: 6; hardware default 2)"}
+  - arg: {name: max_missed_cycles, default: "20", description: "SYNCs without answer before a node counts as lost (emulated network on a shared, loaded machine: 20; hardware default 2)"}
+  - arg: {name: heartbeat_timeout, default: "1.0", description: "[s] heartbeat consumer time (emulated network on a loaded machine: 1.0; hardware default 0.15)"}
   - arg: {name: controller, default: "wecc_node", description: "exo_control executable driving joint_torque_cmd"}
   - arg: {name: controller_params, default: "wecc.yaml", description: "its params file in exo_config/params"}
   - arg: {name: plant, default: "auto", description: "emulator plant: auto (ExoSim if available), simple, exo_sim"}
@@ -33,6 +34,7 @@ launch:
         - {name: hub_node_id, value: 10}
         - {name: hub_every, value: 1}
         - {name: max_missed_cycles, value: "$(var max_missed_cycles)"}
+        - {name: heartbeat_timeout, value: "$(var heartbeat_timeout)"}
   - node:
       pkg: exo_estimation
       exec: gait_state_node
@@ -51,3 +53,9 @@ launch:
       name: "$(var controller)"
       param:
         - {from: "$(find-pkg-share exo_config)/params/$(var controller_params)"}
+  - node:
+      pkg: exo_control
+      exec: haptic_renderer_node
+      name: haptic_renderer_node
+      param:
+        - {from: "$(find-pkg-share exo_config)/params/haptic_renderer.yaml"}

@@ -228,7 +228,7 @@ class DriveNetworkEmulator:
 
     def __init__(self, bus: can.BusABC, drives: list[tuple[int, int, JointUnits]], drive_eds: str, plant: Plant,
                  rate: float = 500.0, hub_node_id: int = 0, hub_eds: str = "", hub_scales: dict | None = None,
-                 clock=time.monotonic, history: int = 20000) -> None:
+                 clock=time.monotonic, history: int = 20000, threaded_plant: bool = False) -> None:
         self.bus = bus
         self.plant = plant
         self.dt = 1.0 / rate
@@ -247,12 +247,22 @@ class DriveNetworkEmulator:
         self._t_last = None
         self.last_sample = None
         self.network.listeners.append(_EmuListener(self))
+        self._worker: _PlantWorker | None = _PlantWorker(self) if threaded_plant else None
 
     def start(self) -> "DriveNetworkEmulator":
+        if self._worker is not None:
+            self._worker.start()
         self.network.connect()
         return self
 
+    @property
+    def dropped_steps(self) -> int:
+        """SYNCs whose plant step was merged into a later one because the plant was still busy."""
+        return self._worker.dropped if self._worker is not None else 0
+
     def stop(self) -> None:
+        if self._worker is not None:
+            self._worker.stop()
         for n in self.nodes:
             n.node.nmt.stop_heartbeat()
         if self.network.notifier is not None:
@@ -317,9 +327,12 @@ class DriveNetworkEmulator:
                     frames += n.tpdo_frames()
         for f in frames:
             self.bus.send(f)
-        sample = self.plant.step(tau, dt)
-        with self._lock:
-            self.last_sample = sample
+        if self._worker is None:
+            sample = self.plant.step(tau, dt)
+            with self._lock:
+                self.last_sample = sample
+        else:
+            self._worker.request(tau, dt)
 
     # --- fault injection -------------------------------------------------------------------------------------
     def inject_fault(self, joint_index: int, code: int = 0x2310, emcy: bool = True) -> float:
@@ -387,6 +400,49 @@ class DriveNetworkEmulator:
             if rec.t >= after and all(rec.applied[i] == 0.0 for i in idx):
                 return rec
         return None
+
+
+class _PlantWorker:
+    """Steps a slow plant (e.g. ExoSim, ~1.5 ms a step here) outside the frame handler, so the drives answer each
+    SYNC at once as real drives do. A request made while a step is still running replaces the pending one
+    (latest torques, accumulated dt) and is counted in ``dropped``: the plant then runs slower than wall time."""
+
+    def __init__(self, emu: "DriveNetworkEmulator") -> None:
+        self.emu = emu
+        self.cv = threading.Condition()
+        self.pending: tuple[np.ndarray, float] | None = None
+        self.dropped = 0
+        self._stop = False
+        self.thread = threading.Thread(target=self._run, name="emu-plant", daemon=True)
+
+    def start(self) -> None:
+        self.thread.start()
+
+    def request(self, tau: np.ndarray, dt: float) -> None:
+        with self.cv:
+            if self.pending is not None:
+                self.dropped += 1
+            self.pending = (tau.copy(), dt)
+            self.cv.notify()
+
+    def _run(self) -> None:
+        while True:
+            with self.cv:
+                while self.pending is None and not self._stop:
+                    self.cv.wait(0.5)
+                if self._stop:
+                    return
+                tau, dt = self.pending
+                self.pending = None
+            sample = self.emu.plant.step(tau, dt)
+            with self.emu._lock:
+                self.emu.last_sample = sample
+
+    def stop(self) -> None:
+        with self.cv:
+            self._stop = True
+            self.cv.notify()
+        self.thread.join(timeout=2.0)
 
 
 class _EmuListener(can.Listener):

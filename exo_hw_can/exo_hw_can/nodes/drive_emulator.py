@@ -59,7 +59,8 @@ class DriveEmulatorNode(Node):
             raise ParameterError(str(exc)) from exc
         self.emu = DriveNetworkEmulator(self.vbus, [(i, int(node_ids[i]), units) for i in range(4)],
                                         drive_eds or _eds_default("exo_drive.eds"), self.plant, rate=rate,
-                                        hub_node_id=int(hub_id), hub_eds=hub_eds or _eds_default("exo_sensor_hub.eds"))
+                                        hub_node_id=int(hub_id), hub_eds=hub_eds or _eds_default("exo_sensor_hub.eds"),
+                                        threaded_plant=True)
         self.emu.start()
         try:
             self.relay = SerialFrameRelay(int(port), self.gateway).start()
@@ -105,7 +106,8 @@ class DriveEmulatorNode(Node):
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         st = DiagnosticStatus(name="drive_emulator", hardware_id="emulated-can", level=DiagnosticStatus.OK,
-                              message=f"{self.relay.clients} client(s), {self.emu.syncs} SYNCs")
+                              message=f"{self.relay.clients} client(s), {self.emu.syncs} SYNCs, "
+                                      f"{self.emu.dropped_steps} plant steps merged (plant slower than real time)")
         st.values = [KeyValue(key=f"{JOINT_NAMES[d.joint_index]} (node {d.node_id})", value=d.sm.state.name)
                      for d in self.emu.drives]
         arr.status.append(st)
