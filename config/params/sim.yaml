@@ -159,8 +159,10 @@ sim_node:
     max_frequency: 100.0                           # [Hz]
     # FES muscle parameters file ("" = the model's defaults; e.g. the installed exo_config params/muscle.yaml)
     muscle_file: ""
-    # drive_status and safety_state every n-th tick (1 = the control rate)
-    status_every: 1
+    # [Hz sim] drive_status and safety_state (the CAN bridge's status_rate: 50); a safety change goes out at once
+    status_rate: 50.0
+    # wall-clock mode: at most this many ticks per timer call to catch up with the wall clock after a late timer
+    max_catch_up: 3
     # [Hz wall] diagnostics (also at once on a rejected command)
     diagnostics_rate: 2.0
     # [s sim] progress log period (0 = none)

@@ -34,6 +34,7 @@ from exo_common.limits import JointLimits
 from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare, run_node
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -125,8 +126,13 @@ class SimNode(Node):
         pw_max = d("max_pulse_width", 500.0, "[us] stimulator pulse-width limit", lo=1.0, hi=1000.0, read_only=True)
         i_max = d("max_current", 130.0, "[mA] stimulator current limit", lo=1.0, hi=200.0, read_only=True)
         f_max = d("max_frequency", 100.0, "[Hz] stimulator frequency limit", lo=1.0, hi=200.0, read_only=True)
-        self.status_every = d("status_every", 1, "publish drive_status and safety_state every n-th tick", lo=1,
-                              hi=1000, read_only=True)
+        self._coerce_override("status_rate", 50.0)
+        status_rate = d("status_rate", 50.0, "[Hz sim] drive_status and safety_state (as the CAN bridge: 50; at most "
+                        "the control rate; a safety change is published at once)", lo=0.1, hi=2000.0, read_only=True)
+        self._coerce_override("max_catch_up", 3)
+        self.max_catch_up = d("max_catch_up", 3, "wall-clock mode: ticks stepped at most per timer call to catch up "
+                              "with the wall clock after a late timer (1 = never catch up)", lo=1, hi=50,
+                              read_only=True)
         diag_rate = d("diagnostics_rate", 2.0, "[Hz wall] diagnostics (also at once on a rejected command)",
                       lo=0.1, hi=50.0, read_only=True)
         self.progress_period = d("progress_period", 5.0, "[s sim] progress log period (0 = none)", lo=0.0, hi=1e4,
@@ -150,16 +156,20 @@ class SimNode(Node):
             raise ParameterError(str(exc)) from exc
         self.dt = self.sim.dt
         self.dt_ns = int(round(self.dt * 1e9))
+        self.status_every = max(1, int(round(1.0 / (status_rate * self.dt))))
         # --- interfaces ----------------------------------------------------------------------------------------
-        self.pub_js = self.create_publisher(JointState, "joint_states", SENSOR_QOS)
-        self.pub_imu = self.create_publisher(Imu, "imu", SENSOR_QOS)
-        self.pub_feet = (self.create_publisher(WrenchStamped, "foot_force/left", SENSOR_QOS),
-                         self.create_publisher(WrenchStamped, "foot_force/right", SENSOR_QOS))
-        self.pub_status = self.create_publisher(DriveStatus, "drive_status", COMMAND_QOS)
-        self.pub_safety = self.create_publisher(SafetyState, "safety_state", COMMAND_QOS)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "diagnostics", COMMAND_QOS)
-        self.pub_truth = self.create_publisher(SimGroundTruth, "sim/ground_truth", TRUTH_QOS)
-        self.pub_clock = self.create_publisher(ClockMsg, "/clock", 10) if self.sim_time_mode else None
+        # publishers without the default QoS-event handlers: each one is a waitable the executor polls every tick
+        pub = lambda t, n, q: self.create_publisher(  # noqa: E731
+            t, n, q, event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+        self.pub_js = pub(JointState, "joint_states", SENSOR_QOS)
+        self.pub_imu = pub(Imu, "imu", SENSOR_QOS)
+        self.pub_feet = (pub(WrenchStamped, "foot_force/left", SENSOR_QOS),
+                         pub(WrenchStamped, "foot_force/right", SENSOR_QOS))
+        self.pub_status = pub(DriveStatus, "drive_status", COMMAND_QOS)
+        self.pub_safety = pub(SafetyState, "safety_state", COMMAND_QOS)
+        self.pub_diag = pub(DiagnosticArray, "diagnostics", COMMAND_QOS)
+        self.pub_truth = pub(SimGroundTruth, "sim/ground_truth", TRUTH_QOS)
+        self.pub_clock = pub(ClockMsg, "/clock", 10) if self.sim_time_mode else None
         self.create_subscription(JointTorqueCommand, "joint_torque_cmd", self._on_cmd, COMMAND_QOS)
         self.create_subscription(StimulationCommand, "stim_cmd", self._on_stim, COMMAND_QOS)
         self.create_subscription(Bool, "estop", self._on_estop, COMMAND_QOS)
@@ -177,10 +187,13 @@ class SimNode(Node):
         self._finished = False
         self._fall_logged = False
         self._last_diag_push = -math.inf
-        self._last_problem = ""
+        self._recent_problems: dict[str, float] = {}
+        self._status_key = None
+        self._overruns = 0
         self._decision = None
         self._stim_why = ""
         self._wall0 = time.monotonic()
+        self._wall_ref = self._wall0       # wall-clock mode: wall time at sim time 0 (moved on when it cannot keep up)
         self._cpu0 = time.process_time()
         self._next_progress = self.progress_period
         self._n_ticks = int(round(self.duration / self.dt)) if self.duration > 0.0 else 0
@@ -189,11 +202,13 @@ class SimNode(Node):
             self.sample_ns = self.get_clock().now().nanoseconds
         self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=self._steady)
         if self.sim_time_mode:
-            self._gc = self.create_guard_condition(self._advance)
+            # "step now" trigger: a steady timer that is reset when a step may happen (no guard conditions: the
+            # EventsExecutor does not support them)
+            self._kick = self.create_timer(1e-5, self._on_kick, clock=self._steady, autostart=False)
             self._timeout_timer = self.create_timer(self.lockstep_timeout, self._on_lockstep_timeout,
                                                     clock=self._steady, autostart=False) if self.lockstep else None
         else:
-            self._gc = None
+            self._kick = None
             self.create_timer(self.dt, self._advance_wall)
         self._publish_sample()
         mode = ("simulated time, lockstep" if self.lockstep else "simulated time, free running") \
@@ -206,7 +221,7 @@ class SimNode(Node):
             if self.lockstep:
                 self._timeout_timer.reset()
             else:
-                self._gc.trigger()
+                self._kick.reset()
 
     # --- parameters -----------------------------------------------------------------------------------------------
     def _coerce_override(self, name: str, default) -> None:
@@ -233,7 +248,15 @@ class SimNode(Node):
             w = WrenchStamped()
             w.header.frame_id = frame
             feet.append(w)
-        return {"js": js, "imu": imu, "feet": feet, "truth": SimGroundTruth(), "clock": ClockMsg()}
+        status = DriveStatus()
+        for i, name in enumerate(JOINT_NAMES):
+            ds = DriveState()
+            ds.joint, ds.node_id, ds.nmt_state = name, i + 1, 5   # NMT operational
+            status.drives.append(ds)
+        status.cycle_rate = 1.0 / self.dt
+        status.bus_state = "active"
+        return {"js": js, "imu": imu, "feet": feet, "truth": SimGroundTruth(), "clock": ClockMsg(),
+                "status": status, "safety": SafetyState()}
 
     def _publish_sample(self, repeat: bool = False) -> None:
         s = self.sample
@@ -266,7 +289,10 @@ class SimNode(Node):
         if repeat:
             return
         self._publish_truth(stamp)
-        if self.k % self.status_every == 0:
+        dec = self._decision
+        key = (dec.level, dec.reasons, self.hop.estop_latched) if dec is not None else None
+        if self.k % self.status_every == 0 or key != self._status_key:
+            self._status_key = key
             self._publish_status(stamp)
 
     def _publish_truth(self, stamp) -> None:
@@ -293,24 +319,13 @@ class SimNode(Node):
     def _publish_status(self, stamp) -> None:
         dec = self._decision
         estop = self.hop.estop_latched
-        msg = DriveStatus()
+        msg = self._msgs["status"]
         msg.header.stamp = stamp
-        for i, name in enumerate(JOINT_NAMES):
-            ds = DriveState()
-            ds.joint, ds.node_id = name, i + 1
+        for ds in msg.drives:
             ds.statusword = _STATUSWORD_QUICK_STOP if estop else _STATUSWORD_OPERATION_ENABLED
             ds.cia402_state = DriveState.QUICK_STOP_ACTIVE if estop else DriveState.OPERATION_ENABLED
-            ds.nmt_state = 5
-            ds.error_code = 0
-            ds.fault = False
-            ds.age = 0.0
-            msg.drives.append(ds)
-        msg.bus_load = 0.0
-        msg.cycle_rate = 1.0 / self.dt
-        msg.bus_errors = 0
-        msg.bus_state = "active"
         self.pub_status.publish(msg)
-        s = SafetyState()
+        s = self._msgs["safety"]
         s.header.stamp = stamp
         if dec is None:
             s.level = SafetyState.OK
@@ -325,10 +340,14 @@ class SimNode(Node):
         arr.header.stamp = to_time(self.sample_ns)
         dec = self._decision
         safety = DiagnosticStatus(name="sim_node: safety", hardware_id="exo_sim")
+        now = time.monotonic()
+        for text, seen in list(self._recent_problems.items()):
+            if now - seen > 2.0:
+                del self._recent_problems[text]
         reasons = list(dec.reasons) if dec is not None else []
-        reasons += list(self.hop.input_errors) if dec is None else []
         if self._stim_why:
             reasons.append(self._stim_why)
+        reasons += list(self._recent_problems)     # rejected inputs of the last 2 s, even if already replaced
         level = int(dec.level) if dec is not None else 0
         safety.level = DiagnosticStatus.OK if level == 0 and not reasons else \
             DiagnosticStatus.WARN if level <= 1 else DiagnosticStatus.ERROR
@@ -359,6 +378,8 @@ class SimNode(Node):
         fig["real_time_factor"] = self.sim.t / wall
         fig["cpu_real_time_factor"] = self.sim.t / max(time.process_time() - self._cpu0, 1e-9)
         fig["heel_strikes_left"], fig["heel_strikes_right"] = self.sim.heel_strikes
+        if not self.sim_time_mode:
+            fig["overruns"] = self._overruns
         return fig
 
     # --- inputs ---------------------------------------------------------------------------------------------------
@@ -370,12 +391,12 @@ class SimNode(Node):
         problems = self.hop.command(msg.name, msg.torque, self._now())
         if problems:
             text = "; ".join(problems)
-            if text != self._last_problem:
+            now = time.monotonic()
+            if now - self._recent_problems.get(text, -math.inf) > 1.0:   # each distinct problem once a second
                 self.get_logger().warning(f"joint_torque_cmd from '{msg.source}': {text}")
-            self._last_problem = text
+            self._recent_problems[text] = now
             self._push_diagnostics()
             return
-        self._last_problem = ""
         st = self.stats
         ns = time_ns(msg.header.stamp)
         if ns == self.sample_ns:
@@ -387,7 +408,7 @@ class SimNode(Node):
                     st.latency.append(time.monotonic() - sent)
                 if self.lockstep and not self._finished:
                     self._timeout_timer.cancel()
-                    self._gc.trigger()
+                    self._advance()
         else:
             st.armed = True
             if ns in self._published_at:
@@ -398,7 +419,9 @@ class SimNode(Node):
         problems = self.hop.stim([c.name for c in ch], [c.pulse_width for c in ch], [c.current for c in ch],
                                  [c.frequency for c in ch], bool(msg.stop), self._now())
         if problems:
-            self.get_logger().warning(f"stim_cmd: {'; '.join(problems)}")
+            text = "; ".join(problems)
+            self._recent_problems[text] = time.monotonic()
+            self.get_logger().warning(f"stim_cmd: {text}")
             self._push_diagnostics()
 
     def _on_estop(self, msg: Bool) -> None:
@@ -421,22 +444,48 @@ class SimNode(Node):
 
     # --- the loop -------------------------------------------------------------------------------------------------
     def _advance_wall(self) -> None:
-        if not self._finished:
+        """Wall-clock mode: one tick per timer call, plus catch-up ticks while the sim lags the wall clock."""
+        for _ in range(self.max_catch_up):
+            if self._finished:
+                return
             self._tick()
+            behind = (time.monotonic() - self._wall_ref) - self.sim.t
+            if behind < self.dt:
+                return
+        if behind > 10 * self.dt:     # cannot keep up: give up the lag rather than run in bursts
+            self._overruns += 1
+            self._wall_ref += behind - self.dt
 
     def _advance(self) -> None:
         """Simulated-time mode: step as soon as allowed (guard condition; lockstep waits for the answer)."""
         if self._finished:
             return
-        if self.lockstep and not (self._answered or self._timed_out):
-            return
-        self._tick()
-        if self._finished:
-            return
         if self.lockstep:
-            self._timeout_timer.reset()
-        else:
-            self._gc.trigger()
+            if not (self._answered or self._timed_out):
+                return
+            self._tick()
+            if self._finished:
+                return
+            if not self.stats.armed and time.monotonic() - self._wall0 >= self.start_wait \
+                    and self.count_publishers("joint_torque_cmd") == 0:
+                self._timed_out = True      # nobody to wait for: run on, look again next tick
+                self._kick.reset()
+            else:
+                self._timeout_timer.reset()
+            return
+        # free running: a few ticks per executor round (~2 ms wall), then let the executor take the inputs
+        end = time.monotonic() + 0.002
+        while not self._finished:
+            self._tick()
+            if time.monotonic() > end:
+                break
+        if self._finished:
+            self._kick.cancel()
+
+    def _on_kick(self) -> None:
+        if self.lockstep:
+            self._kick.cancel()
+        self._advance()
 
     def _on_lockstep_timeout(self) -> None:
         if self._finished or self._answered:
@@ -447,7 +496,7 @@ class SimNode(Node):
             return
         self._timeout_timer.cancel()
         self._timed_out = True
-        self._gc.trigger()
+        self._advance()
 
     def _tick(self) -> None:
         st = self.stats
