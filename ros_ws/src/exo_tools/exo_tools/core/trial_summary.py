@@ -32,7 +32,7 @@ class TrialSummary:
     notes: list[str] = field(default_factory=list)
 
     def format(self) -> str:
-        lines = [f"[summary] walked {self.duration:.1f} s ({self.samples} samples), "
+        lines = [f"[summary] {self.samples} ground-truth samples over {self.duration:.1f} s of bag time, "
                  f"heel strikes left {self.heel_strikes[0]} / right {self.heel_strikes[1]}"
                  + (f", steps detected by the gait-state machine {self.detected_steps}"
                     if self.detected_steps is not None else "")
