@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
+import pickle
 import sys
 from pathlib import Path
 from typing import Any, Sequence
@@ -35,14 +38,41 @@ def load_summaries(directory: Path, specs: Sequence[TrialSpec] | None, cfg: Any)
         ids = sorted(p.stem for p in directory.glob("*.json") if not p.name.startswith("."))
     else:
         ids = [s.trial_id for s in specs if trial_finished(directory, s)]
-    for tid in ids:
+    cache = directory.parent / "cache" / directory.name
+    key = scoring_key(cfg)
+    for k, tid in enumerate(ids):
         try:
+            meta = json.loads((directory / f"{tid}.json").read_text())
+            cpath = cache / f"{tid}.pkl"
+            if cpath.is_file():
+                with open(cpath, "rb") as f:
+                    stored = pickle.load(f)
+                if stored.get("key") == (key, meta.get("digest"), SUMMARY_VERSION):
+                    out.append(stored["summary"])
+                    continue
             log = TrialLog.load(directory, tid)
-        except (OSError, ValueError, KeyError) as exc:
+        except (OSError, ValueError, KeyError, pickle.UnpicklingError, EOFError) as exc:
             print(f"report: skipping {tid}: {exc}", file=sys.stderr)
             continue
-        out.append(summarize_trial(log, cfg))
+        s = summarize_trial(log, cfg)
+        out.append(s)
+        cache.mkdir(parents=True, exist_ok=True)
+        with open(cache / f".{tid}.tmp", "wb") as f:
+            pickle.dump({"key": (key, meta.get("digest"), SUMMARY_VERSION), "summary": s}, f)
+        os.replace(cache / f".{tid}.tmp", cache / f"{tid}.pkl")
+        print(f"report: scored {k + 1}/{len(ids)} {tid}", file=sys.stderr)
     return out
+
+
+#: bump when summarize_trial changes what it computes (invalidates the cached summaries)
+SUMMARY_VERSION = 2
+
+
+def scoring_key(cfg: Any) -> str:
+    """Hash of the config values the per-trial summary depends on."""
+    d = {k: getattr(cfg, k) for k in ("body_mass", "contact_min_duration", "oscillation_band_hz", "c3_lowpass_hz",
+                                      "drop")}
+    return hashlib.sha1(json.dumps(d, sort_keys=True).encode()).hexdigest()[:12]
 
 
 def _trace(directory: Path, tid: str, window: tuple[float, float], col: int = 1) -> tuple | None:
