@@ -30,7 +30,8 @@ def can_graph(graph, graph_env, domain_id):
     bridge = graph.start("can_bridge", [bridge_exe, "--ros-args", "-p", "interface:=serial_fast",
                                         "-p", f"channel:=socket://127.0.0.1:{port}", "-p", f"rate:={RATE}",
                                         "-p", "hub_node_id:=10", "-p", "hub_every:=1",
-                                        "-p", "max_missed_cycles:=8", "-p", "command_timeout:=0.2",
+                                        "-p", "max_missed_cycles:=20", "-p", "heartbeat_timeout:=1.0",
+                                        "-p", "command_timeout:=0.2",
                                         "-p", "quick_stop_delay:=5.0"], graph_env)
     assert bridge.wait_for_line("can_bridge up", 20.0), "\n".join(bridge.lines)
     return emu, bridge

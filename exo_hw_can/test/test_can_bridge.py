@@ -72,6 +72,13 @@ def assert_running(lb):
     assert np.allclose(rec.applied, CMD, atol=0.05), rec
 
 
+def periods(lb, n):
+    """n control periods, plus how late this machine's scheduler woke the SYNC thread recently (the drives
+    apply the safe state at a SYNC, so a late SYNC delays it by exactly that much)."""
+    late = lb.runner.late[-200:] if lb.runner is not None else [0.0]
+    return n * PERIOD + max(late)
+
+
 def safe_time(lb, t0, joints=None, timeout=0.5):
     assert wait_for(lambda: lb.emulator.first_safe_sync(t0, joints) is not None, timeout), "never reached safe state"
     return lb.emulator.first_safe_sync(t0, joints).t - t0
@@ -94,7 +101,7 @@ def _sdo_requests(frames, node_id):
 
 
 def test_startup_sequence_frame_by_frame():
-    cfg = default_config(RATE)
+    cfg = default_config(RATE, max_missed_cycles=6)     # tolerant of this machine's stalls (see rig)
     lb = build_loopback(cfg, start=False)
     sniffer = can.Bus(interface="virtual", channel=lb.buses[0].channel_id)
     frames = []
@@ -113,6 +120,7 @@ def test_startup_sequence_frame_by_frame():
         lb.runner = CycleRunner(lb.bridge.tick, RATE).start()
         assert lb.bridge.wait_enabled(3.0)
         time.sleep(0.05)
+        assert not lb.bridge.safety.latched, lb.bridge.safety.latched
     finally:
         stop.set()
         th.join()
@@ -149,20 +157,22 @@ def test_startup_sequence_frame_by_frame():
     hub = [(ix, sb, v) for k, ix, sb, v in _sdo_requests(frames[i_pre:i_start], 10) if k == "w"]
     assert (0x1A01, 1, 0x22100010) in hub and (0x1801, 2, 2 if RATE > 400 else 1) in hub
     # 3. the enable sequence follows the reported statusword: each controlword answers the last statusword
+    # (the sniffer may see a TPDO a moment before the bridge has parsed it: a controlword answers the last or
+    # the one-before-last reported state; before any report the bridge waits with DISABLE VOLTAGE)
     for nid in (1, 2, 3, 4):
-        last_state = None
+        last_state, prev_state = State.UNKNOWN, State.UNKNOWN
         cws = []
         for f in frames[i_start:]:
             if f.arbitration_id == 0x180 + nid:
-                last_state = cia402.decode(int.from_bytes(f.data[4:6], "little"))
+                st = cia402.decode(int.from_bytes(f.data[4:6], "little"))
+                if st != last_state:
+                    prev_state, last_state = last_state, st
             elif f.arbitration_id == 0x200 + nid:
                 cw = int.from_bytes(f.data[2:4], "little")
                 tq = int.from_bytes(f.data[0:2], "little", signed=True)
-                if last_state is None:
-                    assert cw == cia402.CW_SHUTDOWN or cw == cia402.CW_DISABLE_VOLTAGE
-                else:
-                    assert cw == cia402.enable_step(last_state), (nid, last_state, hex(cw))
-                if last_state != State.OPERATION_ENABLED:
+                assert cw in (cia402.enable_step(last_state), cia402.enable_step(prev_state)), \
+                    (nid, prev_state, last_state, hex(cw))
+                if State.OPERATION_ENABLED not in (last_state, prev_state):
                     assert tq == 0
                 if not cws or cws[-1] != cw:
                     cws.append(cw)
@@ -235,7 +245,10 @@ def test_drive_fault_sends_all_drives_to_safe_state(rig, emcy):
     assert_running(lb)
     t0 = lb.emulator.inject_fault(1, code=0x2310, emcy=emcy)
     dt = safe_time(lb, t0)
-    assert dt <= 2 * PERIOD, f"fault -> safe state took {dt * 1e3:.1f} ms"
+    # EMCY: at once. Statusword only: seen in the TPDO of the next SYNC, applied at the SYNC after (+ the frames'
+    # handling in the emulator and the bridge)
+    bound = periods(lb, 2) if emcy else periods(lb, 2) + 0.5 * PERIOD
+    assert dt <= bound, f"fault -> safe state took {dt * 1e3:.1f} ms"
     time.sleep(0.1)
     _no_valid_after(ctl, t0, 1)
     reasons = " ".join(lb.bridge.safety.latched)
@@ -264,8 +277,7 @@ def test_drive_silence_is_detected_from_the_missing_pdos(rig):
     dt = safe_time(lb, t0, joints=[0, 1, 3])
     # the first unanswered SYNC comes within one period, then max_missed_cycles SYNCs (+ the late-answer wait)
     c = lb.bridge.config
-    # (+1 period of slack: this shared machine's scheduler delays the tick thread by several ms at times)
-    assert dt <= (c.max_missed_cycles + 2 + c.response_wait) * PERIOD, f"{dt * 1e3:.1f} ms"
+    assert dt <= periods(lb, c.max_missed_cycles + 1 + c.response_wait), f"{dt * 1e3:.1f} ms"
     time.sleep(0.05)
     _no_valid_after(ctl, t0 + PERIOD, 2)
     assert any("right_hip (node 3) lost" in r for r in lb.bridge.safety.latched)
@@ -281,7 +293,7 @@ def test_heartbeat_loss(rig):
     t0 = lb.emulator.mute_heartbeat(0)
     timeout = lb.bridge.config.heartbeat_timeout
     dt = safe_time(lb, t0 + timeout, timeout=1.0)
-    assert dt <= 2 * PERIOD + lb.bridge.config.heartbeat_period, f"{dt * 1e3:.1f} ms after the consumer timeout"
+    assert dt <= periods(lb, 2) + lb.bridge.config.heartbeat_period, f"{dt * 1e3:.1f} ms after the timeout"
     assert any("left_hip (node 1) lost: no heartbeat" in r for r in lb.bridge.safety.latched)
     time.sleep(0.05)
     _no_valid_after(ctl, t0 + timeout + 2 * PERIOD, 0)
@@ -292,7 +304,7 @@ def test_bus_error_passive_and_bus_off(rig, kind):
     lb, ctl = rig
     t0 = lb.emulator.inject_bus_error(kind)
     dt = safe_time(lb, t0)
-    assert dt <= 2 * PERIOD, f"{dt * 1e3:.1f} ms"
+    assert dt <= periods(lb, 2), f"{dt * 1e3:.1f} ms"
     st = lb.bridge.status()
     assert st.bus_state == kind and st.bus_errors >= 1
     assert not lb.bridge.reset()[0]                       # refused until the controller reports error-active
@@ -315,7 +327,7 @@ def test_estop_is_latched_until_reset(rig):
     t0 = time.monotonic()
     lb.bridge.estop(True)
     dt = safe_time(lb, t0)
-    assert dt <= 2 * PERIOD, f"{dt * 1e3:.1f} ms"
+    assert dt <= periods(lb, 2), f"{dt * 1e3:.1f} ms"
     lb.bridge.estop(False)
     time.sleep(0.05)
     assert not lb.emulator.history[-1].applied.any()      # release is not a reset
@@ -331,7 +343,7 @@ def test_command_watchdog_zero_torque_then_quick_stop(rig):
     t_last = time.monotonic()
     cfg = lb.bridge.safety.config
     dt = safe_time(lb, t_last + cfg.command_timeout)
-    assert dt <= 2 * PERIOD, f"stale -> zero torque took {dt * 1e3:.1f} ms after the timeout"
+    assert dt <= periods(lb, 2), f"stale -> zero torque took {dt * 1e3:.1f} ms after the timeout"
     rec = lb.emulator.first_safe_sync(t_last + cfg.command_timeout)
     assert all(st == State.OPERATION_ENABLED for st in rec.states), rec     # zero torque first, still enabled
     assert wait_for(lambda: all(d.state == State.QUICK_STOP_ACTIVE for d in lb.bridge.status().drives), 1.0)

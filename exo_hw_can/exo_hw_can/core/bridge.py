@@ -425,9 +425,11 @@ class CanBridge:
                         self._boot_cv.wait(max(1e-4, deadline - self.clock()))
                     now = self.clock()
                 self._check_responses(now)
-                if not self._sample_done and any(d.faulted for d in self.drives):
-                    # a faulted drive never completes a set: publish the others, NaN for it. An incomplete set
-                    # without a fault (answers late, not yet lost) is not published: no sample for that cycle.
+                # a drive that faults now no longer holds the sample back: publish the others, NaN for it.
+                # A set still incomplete because healthy drives answer late is not published (no sample for
+                # that cycle, so nothing late is ever published as NaN or as valid).
+                if not self._sample_done and self.on_sample is not None and any(d.got for d in self.drives) \
+                        and all(d.got == d.full_mask or d.faulted for d in self.drives):
                     sample = self._make_sample()
                     self._sample_done = True
             self._decide(now)
