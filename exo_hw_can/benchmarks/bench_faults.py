@@ -42,6 +42,8 @@ def one(kind: str, rate: float, max_missed: int) -> float:
         if not lb.bridge.wait_enabled(3.0):
             return float("nan")
         time.sleep(0.2)
+        if lb.bridge.safety.safe:          # tripped before the injection (machine stall): not a valid run
+            return float("nan")
         emu = lb.emulator
         joints = None
         if kind == "emcy":
@@ -94,7 +96,8 @@ def main(argv=None) -> int:
         med = np.median(ok) if ok.size else float("nan")
         mx = ok.max() if ok.size else float("nan")
         print(f"{k:<12} {med:10.2f} {mx:8.2f} {mx / period:12.2f}" + ("" if ok.size == v.size else
-                                                                        f"  ({v.size - ok.size} runs failed)"),
+                                                                        f"  ({v.size - ok.size} runs invalid: "
+                                                                        "tripped before the injection or never safe)"),
               flush=True)
     print("heartbeat: from the consumer timeout; watchdog: from the command timeout; silence: from the last frame")
     return 0
