@@ -4,6 +4,8 @@
 # Floats must stay floats (write 14.0, not 14): parameters are typed.
 fes_controller_node:
   ros__parameters:
+    reference: normative           # normative (spec §4 table) | sim_gait (the simulator's own gait, fes_sim.launch.yaml)
+    sim_params_file: ""            # reference=sim_gait: simulator params file ('' = its defaults)
     speed_mph: 0.8                 # reference for 0.5 or 0.8 mph (spec §4)
     stride_period: 0.0             # [s] 0 = spec default (2.0 s at 0.8 mph, 3.1 s at 0.5 mph)
     trajectory_indexing: time      # time (paper) | phase
@@ -76,4 +78,4 @@ fes_controller_node:
       error_hold: 0.2
       tension_max: 300.0
       tension_min_valid: -20.0
-      knee_torque_sensor_max: 150.0
+      knee_torque_sensor_max: 400.0

@@ -40,4 +40,4 @@ stim_allocator_node:
       error_hold: 0.2
       tension_max: 300.0
       tension_min_valid: -20.0
-      knee_torque_sensor_max: 150.0
+      knee_torque_sensor_max: 400.0

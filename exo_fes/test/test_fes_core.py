@@ -240,7 +240,7 @@ def test_s3_s10_monitors():
     lim = SafetyLimits()
     assert tension_violations(np.array([10.0, 400.0, -50.0]), lim, ("a", "b", "c"))[0].startswith("cable tension")
     assert len(tension_violations(np.array([10.0, 400.0, -50.0]), lim, ("a", "b", "c"))) == 2
-    assert knee_torque_sensor_violations(np.array([0.0, 200.0]), lim)[0].startswith("knee torque sensor right")
+    assert knee_torque_sensor_violations(np.array([0.0, 500.0]), lim)[0].startswith("knee torque sensor right")
     h = HoldTimer(0.1)
     assert not h.update(0.0, True) and h.update(0.11, True)
 

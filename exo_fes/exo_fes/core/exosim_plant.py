@@ -16,6 +16,26 @@ from .rig import RigSensors
 from .trajectory import GaitReference
 
 
+def sim_gait_reference(sim_config=None, harmonics: int = 8, n: int = 400, **overrides) -> GaitReference:
+    """The simulator's reference gait (exo_sim.core.gait.ReferenceGait of a SimConfig: a params file, a mapping or
+    None for the defaults) fitted as a time-indexed Fourier reference with phase 0 at t = 0."""
+    from exo_sim.core.config import SimConfig
+    from exo_sim.core.gait import ReferenceGait
+
+    cfg = SimConfig.from_yaml(sim_config, **overrides)
+    return _fit_gait(ReferenceGait(cfg), harmonics, n)
+
+
+def _fit_gait(g, harmonics: int, n: int) -> GaitReference:
+    q = np.zeros(7)
+    v = np.zeros(7)
+    cyc = np.zeros((n, 4))
+    for i in range(n):
+        g.sample_into(g.period * i / n, q, v)
+        cyc[i] = q[3:]
+    return GaitReference.from_cycle(g.period, cyc, harmonics)
+
+
 def exosim_available() -> bool:
     try:
         from exo_sim.core.plant import ExoSim  # noqa: F401
@@ -44,14 +64,7 @@ class ExoSimPlant:
 
     def reference(self, harmonics: int = 8, n: int = 400) -> GaitReference:
         """The simulator's reference gait as a time-indexed Fourier reference (phase 0 at t = 0)."""
-        g = self.sim.gait
-        q = np.zeros(7)
-        v = np.zeros(7)
-        cyc = np.zeros((n, 4))
-        for i in range(n):
-            g.sample_into(g.period * i / n, q, v)
-            cyc[i] = q[3:]
-        return GaitReference.from_cycle(g.period, cyc, harmonics)
+        return _fit_gait(self.sim.gait, harmonics, n)
 
     def true_q(self) -> np.ndarray:
         return np.asarray(self.sim.truth.q[3:], float)

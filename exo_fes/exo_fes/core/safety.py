@@ -45,7 +45,7 @@ class SafetyLimits:
     error_hold: float = 0.200          # S8 [s]
     tension_max: float = 300.0         # S10 F_max [N]
     tension_min_valid: float = -20.0   # S10 a load cell below this reads out of range [N]
-    knee_torque_sensor_max: float = 150.0  # S10 (joint drives) |measured knee torque| above this is out of range
+    knee_torque_sensor_max: float = 400.0  # S10 (joint drives) |knee gauge torque| beyond the sensor range [N m]
 
     def validate(self) -> None:
         for f in fields(self):

@@ -56,10 +56,20 @@ class FesControllerNode(Node):
                               "stiffness loop starts [s]", lo=0.0, hi=600.0, read_only=True)
         stiffness = declare(self, "stiffness_enabled", True, "run the knee stiffness loop (18) (False: tuning "
                             "step 1, kinematic only)", read_only=True)
+        source = declare(self, "reference", "normative", "desired trajectories: normative (spec §4 table, "
+                         "speed_mph) or sim_gait (the simulator's reference gait, as a recorded passive-mode cycle)",
+                         choices=("normative", "sim_gait"), read_only=True)
+        sim_params = declare(self, "sim_params_file", "", "reference=sim_gait: the simulator's params file "
+                             "('' = its defaults)", read_only=True)
         kw = {"indexing": indexing, "harmonics": int(harmonics)}
         if period > 0:
             kw["period"] = float(period)
-        self.reference = GaitReference.for_speed(float(speed), **kw)
+        if source == "sim_gait":
+            from exo_fes.core.exosim_plant import sim_gait_reference
+
+            self.reference = sim_gait_reference(sim_params or None, int(harmonics))
+        else:
+            self.reference = GaitReference.for_speed(float(speed), **kw)
         self.ctrl = HybridFesController(self.cfg, self.reference)
         self.sequencer = StartupSequencer(kin_delay, stiff_delay, stiffness)
         self.runaway = TrackingErrorMonitor(self.limits)
@@ -75,6 +85,7 @@ class FesControllerNode(Node):
         self.create_timer(self.limits.watchdog / 2.0, self.on_watchdog)
         self.create_timer(0.1, self.publish_state)
         meta = {"controller": self.cfg.to_dict(), "safety": self.limits.to_dict(), "speed_mph": speed,
+                "reference": source,
                 "stride_period": self.reference.period, "indexing": indexing}
         self.get_logger().info("fes_controller_node ready; decisions used: " + json.dumps(meta, sort_keys=True))
 
