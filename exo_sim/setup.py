@@ -5,6 +5,7 @@ PACKAGE = "exo_sim"
 # Executables: `ros2 run exo_sim <name>` (installed to install/exo_sim/lib/exo_sim/<name>).
 CONSOLE_SCRIPTS: list[str] = [
     "sim_node = exo_sim.nodes.sim_node:main",
+    "plot_gait_cycle = exo_sim.nodes.plot_gait_cycle:main",
 ]
 
 setup(

@@ -143,6 +143,9 @@ sim_node:
     lockstep_timeout: 0.1
     # [s wall] lockstep: re-send the first sample until a controller answers, at most this long (discovery)
     start_wait: 10.0
+    # [s wall] hold at t = 0 (publishing the first sample) this long before stepping: recorders and controllers
+    # discover the topics first
+    start_delay: 0.0
     # [s sim] exit 0 after this much simulated time (0 = forever)
     duration: 0.0
     # [s] per-joint command watchdog: a joint's last good command older than this -> zero torque on it

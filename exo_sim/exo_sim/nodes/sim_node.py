@@ -49,7 +49,7 @@ from exo_sim.core.last_hop import LastHop, LastHopConfig
 from exo_sim.core.plant import ExoSim
 
 NODE_NAME = "sim_node"
-TRUTH_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+TRUTH_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)   # evaluation must not lose it
 _STATUSWORD_OPERATION_ENABLED = 0x0027
 _STATUSWORD_QUICK_STOP = 0x0007
 
@@ -101,7 +101,8 @@ class SimNode(Node):
         # --- node parameters -----------------------------------------------------------------------------------
         for name, default in (("duration", 0.0), ("lockstep_timeout", 0.1), ("start_wait", 10.0),
                               ("command_timeout", 0.05), ("stim_timeout", 0.1), ("velocity_damping", 5.0),
-                              ("diagnostics_rate", 2.0), ("progress_period", 5.0)):
+                              ("diagnostics_rate", 2.0), ("progress_period", 5.0),
+                              ("start_delay", 0.0)):
             self._coerce_override(name, default)
         self.sim_time_mode = d("sim_time_mode", False, "false: wall-clock real time; true: simulated time as fast "
                                "as possible, publishing /clock", read_only=True)
@@ -111,6 +112,9 @@ class SimNode(Node):
                                   "step anyway and count a missed tick", lo=0.001, hi=10.0, read_only=True)
         self.start_wait = d("start_wait", 10.0, "[s wall] lockstep: re-send the first sample until a controller "
                             "answers, at most this long", lo=0.0, hi=600.0, read_only=True)
+        self.start_delay = d("start_delay", 0.0, "[s wall] hold at t = 0 (publishing the first sample) this long "
+                             "before stepping, so recorders and controllers discover the topics", lo=0.0, hi=600.0,
+                             read_only=True)
         self.duration = d("duration", 0.0, "[s sim] stop and exit 0 after this much simulated time (0 = forever)",
                           lo=0.0, hi=1e6, read_only=True)
         timeout = d("command_timeout", 0.05, "[s] per-joint command watchdog: older -> zero torque on that joint",
@@ -202,14 +206,12 @@ class SimNode(Node):
             self.sample_ns = self.get_clock().now().nanoseconds
         self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=self._steady)
         if self.sim_time_mode:
-            # "step now" trigger: a steady timer that is reset when a step may happen (no guard conditions: the
-            # EventsExecutor does not support them)
+            # "step now": a steady timer re-armed whenever a step may happen (cancelled while lockstep waits)
             self._kick = self.create_timer(1e-5, self._on_kick, clock=self._steady, autostart=False)
             self._timeout_timer = self.create_timer(self.lockstep_timeout, self._on_lockstep_timeout,
                                                     clock=self._steady, autostart=False) if self.lockstep else None
         else:
             self._kick = None
-            self.create_timer(self.dt, self._advance_wall)
         self._publish_sample()
         mode = ("simulated time, lockstep" if self.lockstep else "simulated time, free running") \
             if self.sim_time_mode else "wall-clock real time"
@@ -217,11 +219,26 @@ class SimNode(Node):
             f"sim_node ready: {mode}, control {self.config.control_rate:g} Hz ({self.sim.substeps} substeps), "
             f"human {self.config.human_mode}, gait {self.config.gait}, seed {self.config.seed}, duration "
             f"{self.duration:g} s, {self.sim.muscle_status}")
+        if self.start_delay > 0.0:
+            self._hold = self.create_timer(self.start_delay, self._start, clock=self._steady)
+        else:
+            self._start()
+
+    def _start(self) -> None:
+        hold = getattr(self, "_hold", None)
+        if hold is not None:
+            hold.cancel()
+            self.destroy_timer(hold)
+            self._hold = None
+        self._wall0 = self._wall_ref = time.monotonic()
+        self._cpu0 = time.process_time()
         if self.sim_time_mode:
             if self.lockstep:
                 self._timeout_timer.reset()
             else:
                 self._kick.reset()
+        else:
+            self._tick_timer = self.create_timer(self.dt, self._advance_wall)
 
     # --- parameters -----------------------------------------------------------------------------------------------
     def _coerce_override(self, name: str, default) -> None:
