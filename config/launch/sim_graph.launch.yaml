@@ -19,6 +19,7 @@ launch:
   - arg: {name: estimator_params, default: "estimator.yaml", description: "estimator params file in exo_config/params (its mode: whole_body, or simplified to pair with the simplified controller)"}
   - arg: {name: duration, default: "0.0", description: "wall seconds the simulator runs, then the graph stops (0: until Ctrl-C)"}
   - arg: {name: seed, default: "1", description: "simulator seed"}
+  - arg: {name: sim_executor, default: "single_threaded", description: "sim_node's executor (its EXO_SIM_EXECUTOR): single_threaded | events (rclpy 7.1.6 here: EventsExecutor.spin() stalls the sim's timer, docs/rates.md)"}
   - arg: {name: record_topics, default: "[joint_states, imu, foot_force/left, foot_force/right, gait_state, interaction_torque, interaction_torque_desired, joint_torque_cmd, sim/ground_truth, diagnostics]",
           description: "topics the recorder writes"}
   - node:
@@ -26,6 +27,8 @@ launch:
       exec: sim_node
       name: sim_node
       on_exit: shutdown
+      env:
+        - {name: EXO_SIM_EXECUTOR, value: "$(var sim_executor)"}
       param:
         - {from: "$(find-pkg-share exo_config)/params/sim.yaml"}
         - {name: control_rate, value: "$(var rate)"}

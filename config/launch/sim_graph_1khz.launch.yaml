@@ -10,6 +10,7 @@ launch:
   - arg: {name: estimator_params, default: "estimator.yaml", description: "estimator params file in exo_config/params"}
   - arg: {name: duration, default: "0.0", description: "wall seconds the simulator runs (0: until Ctrl-C)"}
   - arg: {name: seed, default: "1", description: "simulator seed"}
+  - arg: {name: sim_executor, default: "single_threaded", description: "sim_node's executor: single_threaded | events"}
   - arg: {name: record_topics, default: "[joint_states, imu, foot_force/left, foot_force/right, gait_state, interaction_torque, interaction_torque_desired, joint_torque_cmd, sim/ground_truth, diagnostics]",
           description: "topics the recorder writes"}
   - include:
@@ -25,4 +26,5 @@ launch:
         - {name: estimator_params, value: "$(var estimator_params)"}
         - {name: duration, value: "$(var duration)"}
         - {name: seed, value: "$(var seed)"}
+        - {name: sim_executor, value: "$(var sim_executor)"}
         - {name: record_topics, value: "$(var record_topics)"}
