@@ -12,6 +12,7 @@ CONSOLE_SCRIPTS: list[str] = [
     "admittance_node = exo_control.nodes.admittance_node:main",
     "admittance_synthesize = exo_control.tools.admittance_synthesize:main",
     "admittance_sim_1dof = exo_control.tools.admittance_sim_1dof:main",
+    "admittance_walk_eval = exo_control.tools.admittance_walk_eval:main",
     "wecc_experiment = exo_control.evaluation.cli:main",
 ]
 
