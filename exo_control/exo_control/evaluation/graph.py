@@ -29,6 +29,8 @@ from .protocol import TrialSpec
 from .trial import TrialLog, derive, empty_arrays
 
 JOINTS = ("left_hip", "left_knee", "right_hip", "right_knee")
+#: bump when log_from_bag changes: finished graph trials are then converted again from their bags
+CONVERTER_VERSION = 2
 TOPICS = ("/joint_states", "/imu", "/foot_force/left", "/foot_force/right", "/sim/ground_truth", "/gait_state",
           "/interaction_torque", "/interaction_torque_desired", "/joint_torque_cmd")
 
@@ -49,9 +51,11 @@ def log_from_bag(bag: str | Path, spec: TrialSpec | None = None, dt: float = 0.0
             by_topic[m.topic][_stamp(m.msg)] = m.msg
             first_rec = m.t_ns if first_rec is None else first_rec
     js = by_topic["/joint_states"]
-    if len(js) < 10:
-        raise ValueError(f"bag {bag}: only {len(js)} joint_states samples")
-    stamps = np.array(sorted(js), dtype=np.int64)
+    truth = by_topic["/sim/ground_truth"]
+    if len(js) < 10 or len(truth) < 10:
+        raise ValueError(f"bag {bag}: only {len(js)} joint_states and {len(truth)} ground-truth samples")
+    # rows: every tick seen on the reliable ground-truth topic or on joint_states (best effort, may drop)
+    stamps = np.array(sorted(set(js) | set(truth)), dtype=np.int64)
     n = stamps.size
     a = empty_arrays(n)
     t0 = stamps[0]
@@ -59,10 +63,16 @@ def log_from_bag(bag: str | Path, spec: TrialSpec | None = None, dt: float = 0.0
     missing = {t: 0 for t in TOPICS}
     a["est"][:] = np.nan
     for i, st in enumerate(stamps):
-        arrays = joint_state_arrays(js[st])
+        jm = js.get(st)
+        arrays = joint_state_arrays(jm) if jm is not None else "missing"
         if isinstance(arrays, str):
-            raise ValueError(f"bag {bag}, joint_states at {st} ns: {arrays}")
-        a["q5"][i, 1:], a["qd5"][i, 1:], a["tau_joint"][i] = arrays
+            if jm is not None:
+                raise ValueError(f"bag {bag}, joint_states at {st} ns: {arrays}")
+            missing["/joint_states"] += 1      # lost by the recorder: no sensor sample, no paper estimate here
+            a["q5"][i] = a["qd5"][i] = np.nan
+            a["tau_joint"][i] = np.nan
+        else:
+            a["q5"][i, 1:], a["qd5"][i, 1:], a["tau_joint"][i] = arrays
         imu = by_topic["/imu"].get(st)
         pr = imu_pitch(imu) if imu is not None else "missing"
         if not isinstance(pr, str):
@@ -116,7 +126,8 @@ def log_from_bag(bag: str | Path, spec: TrialSpec | None = None, dt: float = 0.0
             "digest": spec.digest() if spec else "", "source": "graph", "dt": dt, "rows": n,
             "fallen": bool(by_topic["/sim/ground_truth"] and any(g.fallen for g in by_topic["/sim/ground_truth"]
                                                                  .values())),
-            "lost_samples": max(0, expected - n), "missing": missing,
+            "lost_samples": max(0, expected - n) + missing["/joint_states"], "missing": missing,
+            "converter": CONVERTER_VERSION,
             "cmd_matched": 1.0 - missing["/joint_torque_cmd"] / n,
             "time_mode": "sim" if stamps[0] < 10**15 else "wall", "bag": str(bag)}
     return TrialLog(a, meta)
@@ -138,13 +149,22 @@ def launch_args(spec: TrialSpec, bag: Path, sim_time: bool) -> list[str]:
 
 
 def graph_finished(directory: Path, spec: TrialSpec) -> bool:
+    """The trial's log exists for this spec; an older converter's log is converted again from the kept bag."""
     j = directory / "trial.json"
     if not (j.is_file() and (directory / "trial.npz").is_file()):
         return False
     try:
-        return json.loads(j.read_text()).get("digest") == spec.digest()
+        meta = json.loads(j.read_text())
     except (OSError, ValueError):
         return False
+    if meta.get("digest") != spec.digest():
+        return False
+    if meta.get("converter") != CONVERTER_VERSION and (directory / "bag" / "metadata.yaml").is_file():
+        log = log_from_bag(directory / "bag", spec)
+        log.meta.update({k: meta[k] for k in ("wall_time", "timed_out", "exit_code", "realtime_factor") if k in meta})
+        derive(log)
+        log.save(directory, "trial")
+    return True
 
 
 def run_graph_trial(spec: TrialSpec, directory: Path, sim_time: bool, timeout: float,

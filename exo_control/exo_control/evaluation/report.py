@@ -236,6 +236,9 @@ def plot_c11(res: Results, cfg: Any, path: Path, traces: dict[str, tuple[np.ndar
         if r["oscillating"]:
             ax.axvspan(r["scale"] * 0.9, r["scale"] * 1.1, color="red", alpha=0.15)
     ax.set_xscale("log")
+    ax.set_xticks(sc)
+    ax.set_xticks([], minor=True)
+    ax.set_xticklabels([f"×{v:g}" for v in sc])
     ax.set_xlabel("M_virt / Table IV (red: oscillating)")
     ax.set_ylabel("mean |τ_int| [Nm/kg]")
     ax.set_title("C11: virtual-mass sweep, WECC transparency")

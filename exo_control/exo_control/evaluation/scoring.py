@@ -71,6 +71,7 @@ class LegPhases:
     stance: dict            # leg -> bool array (N,)
     cycles: dict            # leg -> list of (start, end) sample indices
     first: int              # first scored sample (after the dropped start)
+    t: np.ndarray | None = None   # sample times (graph logs may have gaps: curves are resampled in time)
 
 
 def leg_phases(contact: np.ndarray, t: np.ndarray, drop: float, min_duration: float) -> LegPhases:
@@ -84,7 +85,7 @@ def leg_phases(contact: np.ndarray, t: np.ndarray, drop: float, min_duration: fl
         s = debounce(np.asarray(contact)[:, j], min_len)
         stance[leg] = s
         cyc[leg] = cycles(heel_strikes(s), first, t.size)
-    return LegPhases(stance, cyc, first)
+    return LegPhases(stance, cyc, first, t)
 
 
 def cycle_means(values: np.ndarray, stance: np.ndarray, cyc: Iterable[tuple[int, int]]) -> dict[str, np.ndarray]:
@@ -186,9 +187,12 @@ def gait_curves(signal: np.ndarray, phases: LegPhases, joint: str, n_points: int
         col = INDEX[(leg, joint)]
         for a, b in phases.cycles[leg]:
             seg = np.asarray(signal[a:b + 1, col], dtype=float)
-            if seg.size < 3 or not np.all(np.isfinite(seg)):
+            ts = phases.t[a:b + 1] if phases.t is not None else np.arange(seg.size, dtype=float)
+            ok = np.isfinite(seg)
+            if ok.sum() < 3 or ok.mean() < 0.5:
                 continue
-            rows.append(np.interp(x, np.linspace(0.0, 1.0, seg.size), seg))
+            u = (ts - ts[0]) / (ts[-1] - ts[0])
+            rows.append(np.interp(x, u[ok], seg[ok]))
     return np.array(rows).reshape(-1, n_points)
 
 
