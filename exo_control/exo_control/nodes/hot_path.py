@@ -45,6 +45,7 @@ from exo_common.node_util import ParameterError, declare
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 
 NODE_NAME = "hot_path"
 CONTROLLERS: tuple[str, ...] = ("wecc", "simplified", "no_drive")
@@ -124,15 +125,17 @@ class HotPath:
         self.host.get_logger().info(f"hot path ready: {names} on one {self.host.executor_kind} executor")
 
     def spin(self, should_stop: Callable[[], bool] = lambda: False, timeout_sec: float = SPIN_TIMEOUT) -> None:
-        """Spin until ``should_stop()`` or the context shuts down.
+        """Spin until ``should_stop()`` (checked every ``timeout_sec``) or the context shuts down.
 
-        A loop of ``spin_once(timeout)`` rather than ``spin()``: measured here with rclpy 7.1.6, the EventsExecutor's
-        ``spin()`` without a timeout keeps 40-60 % of a core busy while idle and returns neither on SIGINT/SIGTERM
-        nor on context shutdown; ``spin_once(timeout)`` idles at < 1 % and returns on both. The loop costs one
-        Python call per callback, and the same loop serves the SingleThreadedExecutor."""
+        Rounds of ``spin_until_future_complete(never, timeout)`` rather than ``spin()``: measured here with rclpy
+        7.1.6, the EventsExecutor's ``spin()`` without a timeout keeps 40-60 % of a core busy while idle and returns
+        neither on SIGINT/SIGTERM nor on context shutdown; with a timeout it idles at < 1 %, returns on both, and
+        one round dispatches all callbacks of ``timeout_sec`` inside C++ (``spin_once`` would return to Python after
+        each callback). The same loop serves the SingleThreadedExecutor."""
         context = self.host.context
+        never = Future()
         while context.ok() and not should_stop():
-            self.executor.spin_once(timeout_sec=timeout_sec)
+            self.executor.spin_until_future_complete(never, timeout_sec=timeout_sec)
 
     def close(self) -> None:
         """Stop the executor, close and destroy every node (reverse order). Safe to call twice."""
