@@ -38,6 +38,11 @@ sim_node:
     swing_clearance: 0.06
     # ankle lift profile exponents [a, b] of s^a (1 - s)^b: > 1 lifts off and touches down with zero vertical velocity
     swing_shape: [2.0, 2.0]
+    # vertical ankle speed [m/s] at heel strike: the swing ends descending onto the belt instead of hovering above it
+    swing_landing_velocity: 0.0
+    # the swing ends this far [m] below the belt surface (the person presses the landing foot down; released over
+    # the double stance)
+    swing_landing_depth: 0.0
     # share of the swing by which the ankle reaches its foothold in x (the last part is a vertical descent, so an earl
     swing_x_end: 1.0
     # gait=stand: ankle x relative to the hip [m], left and right
@@ -56,6 +61,10 @@ sim_node:
     human_backpack_damping: 200.0
     # feedback-error learning of the human: per gait cycle, this share of the phase-averaged feedback torque moves int
     human_learning_rate: 0.3
+    # the human's model-based feedforward along the reference: inverse_dynamics = whole-body inverse dynamics with the
+    # planned stance feet and load share (no sway over the stance ankle, no early landing); swing_dynamics = only the
+    # swinging legs; none = impedance + learning only
+    human_feedforward: "inverse_dynamics"
     # phase bins of the learnt feedforward per gait cycle
     human_learning_bins: 150
     # cuffs: torsional cuff stiffness [Nm/rad] of backpack, L thigh, L shank, R thigh, R shank (admittance-shaping pap

@@ -100,11 +100,12 @@ def test_standing_grf_sums_to_weight_and_splits_by_geometry(offsets):
     assert fr[1] == pytest.approx(expected_fr, abs=0.01 * w)
 
 
-CHATTER = ("known defect (issue 3 report): with the default 1000/60 human the trailing foot lifts for ~10-50 ms "
-           "after most heel strikes and lands again (contact chatter)")
+CHATTER = ("known defect (issue 3 report): the landing foot touches the belt ~1.5 % of the cycle before the planned "
+           "heel strike with ~zero load, rebounds off the compliant belt by < 0.5 mm and lands again ~0.1 s later: "
+           "two heel-strike events per leg and cycle (the whole-body sway and the contact-sink offset that made the "
+           "trailing foot lift are fixed by the human's inverse-dynamics feedforward and the sink in the reference)")
 
 
-@pytest.mark.xfail(strict=True, reason=CHATTER)
 def test_walking_alpha_moves_continuously_from_foot_to_foot_in_double_stance():
     sim = ExoSim(SimConfig(drives_enabled=False))
     log = run_trial(sim, ZeroTorque(), 9.0, progress=False)

@@ -17,6 +17,7 @@ import yaml
 
 HUMAN_MODES = ("torque_source", "cuffs", "passive_leg")
 GAITS = ("walk", "stand")
+HUMAN_FEEDFORWARDS = ("inverse_dynamics", "swing_dynamics", "none")
 TRANSMISSIONS = ("rigid", "compliant")
 CONTROL_RATES = (333.33, 500.0, 1000.0)
 
@@ -59,6 +60,10 @@ class SimConfig:
     swing_clearance: float = _f(0.06, "ankle lift at mid swing [m]", 0.0, 0.3)
     swing_shape: list = _f([2.0, 2.0], "ankle lift profile exponents [a, b] of s^a (1 - s)^b: > 1 lifts off "
                            "and touches down with zero vertical velocity", 1.0, 4.0)
+    swing_landing_velocity: float = _f(0.0, "vertical ankle speed [m/s] at heel strike: the swing ends descending "
+                                       "onto the belt instead of hovering above it", 0.0, 0.5)
+    swing_landing_depth: float = _f(0.0, "the swing ends this far [m] below the belt surface (the person presses "
+                                    "the landing foot down; released over the double stance)", 0.0, 0.02)
     swing_x_end: float = _f(1.0, "share of the swing by which the ankle reaches its foothold in x (the last "
                             "part is a vertical descent, so an early touch-down does not brake a moving foot)",
                             0.5, 1.0)
@@ -82,6 +87,11 @@ class SimConfig:
     human_learning_rate: float = _f(0.3, "feedback-error learning of the human: per gait cycle, this share of "
                                     "the phase-averaged feedback torque moves into a phase-indexed feedforward "
                                     "(a person adapts to the exo they wear); 0 = pure impedance", 0.0, 1.0)
+    human_feedforward: str = _f("inverse_dynamics", "the human's model-based feedforward along the reference: "
+                                "inverse_dynamics = whole-body inverse dynamics with the planned stance feet and "
+                                "load share (the person carries their body, it does not sway over the stance ankle "
+                                "and land the swing foot early); swing_dynamics = only the swinging legs; none = "
+                                "impedance and learning only", choices=HUMAN_FEEDFORWARDS)
     human_learning_bins: int = _f(150, "phase bins of the learnt feedforward per gait cycle", 20, 2000)
     cuff_stiffness: list = _f([1905.0, 1905.0, 1905.0, 1905.0, 1905.0], "cuffs: torsional cuff stiffness "
                               "[Nm/rad] of backpack, L thigh, L shank, R thigh, R shank (admittance-shaping paper "

@@ -7,8 +7,12 @@ each leg. Left heel strike is phase 0; the right leg runs half a cycle later.
 
 - stance foot: fixed; it lands ``d = v T β / 2`` ahead of the hip and leaves ``d`` behind it (β = stance share);
 - swing ankle: smoothstep in x from toe-off to the next foothold (reached at ``swing_x_end`` of the swing), and a
-  lift ``swing_clearance · s^a (1 − s)^b`` (normalised) in y, by default a = b = 2: zero velocity at lift-off and
-  touch-down (the landing leg is nearly straight, so any vertical ankle speed there means large knee speeds);
+  lift ``swing_clearance · s^a (1 − s)^b`` (normalised) in y, by default a = b = 2: zero velocity at lift-off
+  (the landing leg is nearly straight, so large vertical ankle speeds there mean large knee speeds), plus a
+  heel-strike term so that the ankle meets the belt descending at ``swing_landing_velocity`` (a foot that hovers
+  just above the belt with zero vertical speed touches down early at any millimetre of error and bounces);
+- a compliant ground (stiffness k) holds the stance ankles α W / k below the belt surface: the reference puts them
+  there (and the hip W / k lower), so the plant and the reference agree;
   DESIGN.md: a minimum-jerk swing exceeds the 3 rad/s limit, smoothstep does not;
 - hip height: ``hip_height_double_stance`` in double stance (<= ~0.72 m with 0.79 m legs, or the stance knee
   straightens at heel strike), rising by a sin² bump to ``hip_height_single_stance`` at mid single stance;
@@ -54,6 +58,15 @@ def _lift(s: np.ndarray, a: float, b: float) -> np.ndarray:
     return np.clip(s, 0.0, 1.0) ** a * np.clip(1.0 - s, 0.0, 1.0) ** b / peak
 
 
+def _planned_load_share(phi: np.ndarray, beta: float) -> np.ndarray:
+    """α(φ): left heel strike at φ = 0 moves the load right -> left over the double stance [0, β - 0.5], the
+    right heel strike at 0.5 moves it back over [0.5, β]; 1 in left, 0 in right single stance."""
+    width = beta - 0.5
+    s1 = np.clip(phi / width, 0.0, 1.0)
+    s2 = np.clip((phi - 0.5) / width, 0.0, 1.0)
+    return np.where(phi < 0.5, _smoothstep(s1), 1.0 - _smoothstep(s2))
+
+
 @dataclass(frozen=True, slots=True)
 class GaitReference:
     """One sample of the reference: flight-model coordinates and velocities, phase and planned contacts."""
@@ -68,8 +81,14 @@ class GaitReference:
 class ReferenceGait:
     """Periodic walking reference (``gait = walk``) or a static double-stance pose (``gait = stand``)."""
 
-    def __init__(self, cfg, resolution: float = 1e-3) -> None:
+    def __init__(self, cfg, resolution: float = 1e-3, body_weight: float = 0.0) -> None:
+        """``body_weight`` [N]: weight the stance feet carry; with a compliant ground (``contact_stiffness`` k > 0)
+        the reference puts each stance ankle at its static sink −α W / k below the belt surface and the hip W / k
+        lower, where the plant's contact really holds them (else the body runs ~4 mm below the reference and the
+        swinging foot touches down early, still moving forward)."""
         self.cfg = cfg
+        k = float(getattr(cfg, "contact_stiffness", 0.0))
+        self.sink = float(body_weight) / k if k > 0.0 and body_weight > 0.0 else 0.0
         self.l1 = tuple(float(x) for x in cfg.thigh_length)
         self.l2 = tuple(float(x) for x in cfg.shank_length)
         self.walking = cfg.gait == "walk"
@@ -86,6 +105,15 @@ class ReferenceGait:
         dphi_dt = 1.0 / self.period
         h = 1.0 / n
         self._dtable = (np.roll(self._table, -1, axis=0) - np.roll(self._table, 1, axis=0)) / (2 * h) * dphi_dt
+        self._ddtable = (np.roll(self._dtable, -1, axis=0) - np.roll(self._dtable, 1, axis=0)) / (2 * h) * dphi_dt
+        # heel strike: the landing ankle's descent stops at the belt (an impact the ground absorbs, not the legs):
+        # the differences across it are not an acceleration of the trajectory, so take one-sided ones there
+        for leg in (0, 1):
+            cols = [2 + 2 * leg, 3 + 2 * leg]        # hip, knee columns of the table (y0, theta0, LH, LK, RH, RK)
+            st = self._stance[:, leg]
+            for i in np.flatnonzero(st & ~np.roll(st, 1)):
+                for j, src in ((i - 2, i - 3), (i - 1, i - 3), (i, i + 2), (i + 1, i + 2)):
+                    self._ddtable[j % n, cols] = self._ddtable[src % n, cols]
         self.max_joint_speed = float(np.abs(self._dtable[:, 2:]).max())
         self.min_knee_flexion = float((-self._table[:, [3, 5]]).min())
 
@@ -103,9 +131,11 @@ class ReferenceGait:
             s = (phi - start) / (0.5 - ds)
             inside = (s >= 0.0) & (s <= 1.0)
             y_hip[inside] += (c.hip_height_single_stance - c.hip_height_double_stance) * np.sin(np.pi * s[inside]) ** 2
+        y_hip = y_hip - self.sink                   # the compliant ground holds the body W / k lower
         table = np.zeros((phi.size, 6))            # y0, theta0, LH, LK, RH, RK (x0 = v t)
         table[:, 0] = y_hip
         stance = np.zeros((phi.size, 2), dtype=bool)
+        alpha = _planned_load_share(phi, beta)
         for leg, offset in ((0, 0.0), (1, 0.5)):
             p = (phi - offset) % 1.0               # this leg's phase, own heel strike = 0
             cycle_start = phi - p                  # global phase of this leg's last heel strike (may be < 0)
@@ -114,7 +144,18 @@ class ReferenceGait:
             s = np.clip((p - beta) / (1.0 - beta), 0.0, 1.0)
             sx = np.clip(s / c.swing_x_end, 0.0, 1.0)
             x_ank = np.where(in_stance, x_land, x_land + stride * _smoothstep(sx))
-            y_ank = np.where(in_stance, 0.0, c.swing_clearance * _lift(s, *c.swing_shape))
+            share = alpha if leg == 0 else 1.0 - alpha
+            # lift, plus a heel-strike descent: q(s) = s^3 (s - 1) has q(0) = q(1) = 0, q'(1) = 1, so the ankle meets
+            # the belt at swing_landing_velocity, still descending (accelerating down), not hovering above it
+            t_swing = (1.0 - beta) * T
+            y_swing = (c.swing_clearance * _lift(s, *c.swing_shape)
+                       - c.swing_landing_velocity * t_swing * s**3 * (s - 1.0))
+            # the person presses the landing foot into the belt: the swing ends landing_depth below the surface,
+            # released over the double stance (an unloaded foot resting on a compliant belt rebounds off it)
+            depth = c.swing_landing_depth
+            y_swing = y_swing - depth * _smoothstep(s)
+            y_stance = -self.sink * share - depth * (1.0 - _smoothstep(np.clip(p / (beta - 0.5), 0.0, 1.0)))
+            y_ank = np.where(in_stance, y_stance, y_swing)
             hip, knee, _ = leg_ik(x_ank - x_hip, y_ank - y_hip, self.l1[leg], self.l2[leg])
             table[:, 2 + 2 * leg] = hip
             table[:, 3 + 2 * leg] = knee
@@ -156,6 +197,31 @@ class ReferenceGait:
         ph = self.sample_into(t, q, v)
         i = int(ph * self.n) % self.n
         return GaitReference(q, v, ph, bool(self._stance[i, 0]), bool(self._stance[i, 1]))
+
+    def swing_table(self) -> np.ndarray:
+        """[n, 2] bool: the planned swing of the left and right leg on the phase grid."""
+        return ~self._stance
+
+    def load_share(self) -> np.ndarray:
+        """[n] planned share α of the ground force on the left foot (8) on the phase grid: 1 in left single
+        stance, 0 in right single stance, a smoothstep from the trailing to the leading foot over each double
+        stance (standing: 0.5)."""
+        if not self.walking:
+            return np.full(self.n, 0.5)
+        return _planned_load_share(self.phase_grid, float(self.cfg.stance_fraction))
+
+    def flight_trajectory(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, v, a) [n, 7] of one cycle on the phase grid, flight coordinates (x0 from the cycle start)."""
+        n = self.n
+        q = np.zeros((n, 7))
+        v = np.zeros((n, 7))
+        a = np.zeros((n, 7))
+        q[:, 0] = self.speed * self.period * self.phase_grid
+        q[:, 1:] = self._table
+        v[:, 0] = self.speed
+        v[:, 1:] = self._dtable
+        a[:, 1:] = self._ddtable
+        return q, v, a
 
     def table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(phase grid, [y0, theta0, LH, LK, RH, RK] table, its time derivative) over one cycle."""

@@ -143,10 +143,12 @@ class ExoSim:
                                        cfg.mass_factor, cfg.com_factor, extra)
         self.model = self.plant.model
         self.data = self.model.createData()
-        self.gait = ReferenceGait(cfg)
+        weight = self.plant.total_mass * cfg.gravity if cfg.contact_enabled and not cfg.suspended else 0.0
+        self.gait = ReferenceGait(cfg, body_weight=weight)
         self.sensors = SensorModel(cfg)
         self._setup_parameters()
         self._setup_muscles()
+        self._setup_model_feedforward()
         self._qr = np.zeros(7)
         self._vr = np.zeros(7)
         self.reset()
@@ -240,6 +242,57 @@ class ExoSim:
             k = c.transmission_stiffness
             if math.sqrt(k / max(self.G, 1e-6)) * h > 0.5:
                 raise ValueError("compliant transmission too stiff for the internal step: raise internal_rate")
+
+    def _setup_model_feedforward(self) -> None:
+        """The human's model-based feedforward over one reference cycle (``human_feedforward``), tabulated on the
+        reference's phase grid.
+
+        inverse_dynamics: the person's internal model of the body they move (their legs with the exo on them).
+        Along the reference (q_ref, q̇_ref, q̈_ref) the flight-model inverse dynamics (pinocchio RNEA, the plant's own
+        model with the physical rotor inertia) must be produced by the human torque on [θ0, LH, LK, RH, RK] and the
+        ground forces on the planned stance ankles, M q̈ + C q̇ + g = Sᵀ τ_h + J_cᵀ λ (WECC spec (9), §9.2). The base
+        translation rows fix the total ground force F = RNEA[x0, y0] (∂p_ankle/∂x0,y0 = I); in single stance it all
+        goes through the stance ankle, in double stance it moves from the trailing to the leading foot with a
+        smoothstep of the double-stance time (the reference α); then τ_h = RNEA[θ0..] − J_cᵀ[θ0..] λ. Without it the
+        1000 Nm/rad impedance let the body sway ±4 cm over the passive stance ankle after every heel strike, the
+        swinging foot landed early while still moving forward, and the trailing foot lifted and landed again
+        (contact chatter). swing_dynamics: only the swinging legs' hip and knee entries (in a tree they depend
+        on the swinging subtree alone). The learnt feedforward (``_learn``) takes the residual (friction, model
+        error, the plant's contact compliance)."""
+        self._ff_model = None
+        c = self.config
+        if c.human_feedforward == "none" or not self.gait.walking or not c.contact_enabled or c.suspended:
+            return      # the model feedforward plans with the stance feet on the belt
+        q, v, a = self.gait.flight_trajectory()
+        swing = self.gait.swing_table()
+        alpha = self.gait.load_share()
+        model = self.model
+        data = model.createData()
+        saved = model.armature.copy()
+        model.armature = self.arm_phys.copy()
+        full = c.human_feedforward == "inverse_dynamics"
+        frames = self.plant.ankle_frames
+        tab = np.zeros((q.shape[0], 5))
+        try:
+            for i in range(q.shape[0]):
+                tau = pin.rnea(model, data, q[i], v[i], a[i])
+                if full:
+                    pin.computeJointJacobians(model, data, q[i])
+                    pin.updateFramePlacements(model, data)
+                    out = tau[2:].copy()
+                    for leg, share in ((0, alpha[i]), (1, 1.0 - alpha[i])):
+                        if share > 0.0:
+                            J = pin.getFrameJacobian(model, data, frames[leg], pin.LOCAL_WORLD_ALIGNED)[:2]
+                            out -= J[:, 2:].T @ (share * tau[:2])
+                    tab[i] = out
+                else:
+                    for leg in (0, 1):
+                        if swing[i, leg]:
+                            tab[i, 1 + 2 * leg:3 + 2 * leg] = tau[3 + 2 * leg:5 + 2 * leg]
+        finally:
+            model.armature = saved
+        tab *= self.learn_mask      # passive_leg: no human torque at the knees
+        self._ff_model = tab
 
     def _setup_muscles(self) -> None:
         self.muscles = None
@@ -412,14 +465,24 @@ class ExoSim:
         return c0 * th + self.c1 * vel, c0 * (1.0 - th * th) / self.vs + self.c1
 
     def _feedforward(self) -> np.ndarray:
-        """The human's learnt phase-indexed feedforward τ_ff at the current phase (see ``_learn``)."""
+        """The human's feedforward τ_ff at the current phase: the model-based part (``_setup_model_feedforward``)
+        plus the learnt phase-indexed part (see ``_learn``)."""
+        ph = self.gait.phase(self.t)
+        ff = self._zero5
+        if self._ff_model is not None:
+            tab = self._ff_model
+            n = tab.shape[0]
+            u = ph * n
+            i = int(u) % n
+            w = u - int(u)
+            ff = tab[i] + w * (tab[(i + 1) % n] - tab[i])
         if self.learn_rate <= 0.0:
-            return self._zero5
-        u = self.gait.phase(self.t) * self.learn_bins
+            return ff
+        u = ph * self.learn_bins
         b = int(u) % self.learn_bins
         w = u - int(u)
         tab = self.ff_table
-        return tab[b] + w * (tab[(b + 1) % self.learn_bins] - tab[b])
+        return ff + tab[b] + w * (tab[(b + 1) % self.learn_bins] - tab[b])
 
     def _learn(self, fb: np.ndarray) -> None:
         """Feedback-error learning (Kawato): per gait cycle, the phase-indexed feedforward takes over
