@@ -332,12 +332,12 @@ def c15(res: Results, cfg: Any) -> Claim:
         for j in ("hip", "knee"):
             w, s = _m(res.stat(kw, src, j, "stance")), _m(res.stat(ks, src, j, "stance"))
             ws, ss = _m(res.stat(kw, src, j, "swing")), _m(res.stat(ks, src, j, "swing"))
-            red = 1.0 - w / s
+            change = w / s - 1.0
             sw = (ws - ss) / ss
             checks.append((f"{src} {j}: stance WECC below simplified", _lt(w, s)))
             checks.append((f"{src} {j}: swing within ±{cfg.c15_swing_tolerance:.0%}",
                            bool(abs(sw) <= cfg.c15_swing_tolerance)))
-            parts.append(f"{src} {j}: stance −{red:.0%}, swing {sw:+.0%}")
+            parts.append(f"{src} {j}: stance {change:+.0%}, swing {sw:+.0%} (WECC vs simplified)")
     required = all(ok for name, ok in checks if "stance" in name)
     return Claim("C15", st, "stance −35 % hip, −65 % knee; swing < 1 % hip, < 5.5 % knee", "; ".join(parts),
                  required, checks, "verdict on the stance ratio; FSR-like: foot-force noise raised, γ = 0 in (19)")

@@ -65,7 +65,7 @@ def load_summaries(directory: Path, specs: Sequence[TrialSpec] | None, cfg: Any)
 
 
 #: bump when summarize_trial changes what it computes (invalidates the cached summaries)
-SUMMARY_VERSION = 2
+SUMMARY_VERSION = 3
 
 
 def scoring_key(cfg: Any) -> str:

@@ -88,7 +88,10 @@ def summarize_trial(log: Any, cfg: Any) -> TrialSummary:
     first = ph.first
     bm = cfg.body_mass
     desired = log["desired"]
-    for src, name in SOURCE_FIELD.items():
+    # the paper's method follows the trial's estimator set-up: with γ = 0 (overground-style run) it uses γ = 0 too
+    gamma_zero = bool(spec.get("pipeline", {}).get("estimator", {}).get("gamma_zero", False))
+    fields = dict(SOURCE_FIELD, paper="paper_est_g0" if gamma_zero and "paper_est_g0" in log else "paper_est")
+    for src, name in fields.items():
         if name not in log:
             continue
         tau = np.array(log[name], dtype=float)
