@@ -61,7 +61,7 @@ def test_plot_one_gait_cycle_from_a_recorded_bag(walk_bag, tmp_path):
     assert truth.t.size > 1000 and np.all(np.diff(truth.t) > 0)
     cyc = cycles(truth)
     assert len(cyc) >= 1
-    assert cyc[0][0] == pytest.approx(1.5, abs=0.1) and cyc[0][1] - cyc[0][0] == pytest.approx(1.5, abs=0.15)
+    assert all(b - a == pytest.approx(1.5, abs=0.15) for a, b in cyc), cyc     # one per gait cycle
     out = tmp_path / "cycle.png"
     r = subprocess.run([str(_exe("exo_sim", "plot_gait_cycle")), str(walk_bag), "--output", str(out)],
                        capture_output=True, text=True, timeout=120)
