@@ -53,6 +53,8 @@ wecc_experiment:
     graph_duration: 65.0      # [s]
     graph_tolerance: 0.02     # [Nm/kg] batch vs graph, same seed: |mean difference| per joint and phase
     graph_time_mode: auto     # auto (sim time if the sim node offers it) | sim | wall
+    graph_timeout_factor: 15.0 # a graph trial is stopped after this many times its duration in wall time (lockstep
+                              #   ran at 0.1-0.5x real time on the loaded 2-core machine); its bag is still scored
     # --- the --quick smoke run: a short version of everything, for the test --------------------------------
     quick:
       duration: 6.6           # one whole cycle per leg after the drop (3 s cycle: left HS 3 s and 6 s)

@@ -232,7 +232,8 @@ def run_graph_trials(specs: Sequence[TrialSpec], out_dir: Path, cfg: Any, force:
                   f"{spec.duration:g} s)\n")
         out.flush()
         try:
-            log = run_graph_trial(spec, d, sim_time, timeout=max(60.0, 6.0 * spec.duration + 60.0), out=out)
+            timeout = max(120.0, cfg.graph_timeout_factor * spec.duration + 60.0)
+            log = run_graph_trial(spec, d, sim_time, timeout=timeout, out=out)
             log.save(d, "trial")
             done.append(spec.trial_id)
             out.write(f"  done: {log.n} samples, lost {log.meta['lost_samples']}, commands matched "

@@ -106,6 +106,7 @@ class ExperimentConfig:
     graph_duration: float = 65.0
     graph_tolerance: float = 0.02
     graph_time_mode: str = "auto"
+    graph_timeout_factor: float = 15.0
     quick: bool = False
 
     @classmethod
