@@ -31,6 +31,9 @@ class SensorModel:
     def __init__(self, cfg) -> None:
         self.gauge_res = np.asarray(cfg.gauge_resolution, dtype=float)
         self.enc_res = np.full(4, float(cfg.encoder_resolution))
+        # hot path: round(x / res) * res with the divisions and the zero-resolution masks done once here
+        self._quant = [(r, np.where(r > 0.0, 1.0 / np.where(r > 0.0, r, 1.0), 0.0), bool(np.all(r > 0.0)))
+                       for r in (self.gauge_res, self.enc_res)]
         self._std = np.concatenate((np.asarray(cfg.gauge_noise, float), np.full(4, cfg.encoder_velocity_noise),
                                     [cfg.imu_pitch_noise, cfg.imu_rate_noise], np.full(4, cfg.foot_force_noise)))
         self._rng = np.random.default_rng(0)
@@ -49,14 +52,20 @@ class SensorModel:
         self._i += 1
         return row
 
+    def _quantize(self, x: np.ndarray, which: int) -> np.ndarray:
+        res, inv, all_pos = self._quant[which]
+        if all_pos:
+            return np.round(x * inv) * res
+        return quantize(x, res)
+
     def measure(self, t: float, q7: np.ndarray, v7: np.ndarray, tau_link: np.ndarray, grf_l: np.ndarray,
                 grf_r: np.ndarray) -> SensorSample:
         n = self._row()
         return SensorSample(
             t=t,
-            q=quantize(q7[3:7], self.enc_res),
+            q=self._quantize(q7[3:7], 1),
             qd=v7[3:7] + n[4:8],
-            tau_joint=quantize(tau_link + n[0:4], self.gauge_res),
+            tau_joint=self._quantize(tau_link + n[0:4], 0),
             pitch=float(q7[2] + n[8]),
             pitch_rate=float(v7[2] + n[9]),
             grf_left=grf_l + n[10:12],
