@@ -14,6 +14,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.task import Future
 
 #: sensor data on the hot path: best effort, depth 1 (DESIGN.md).
 SENSOR_QOS: QoSProfile = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
@@ -65,7 +66,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, executo
         else:
             ex = executor_cls()
             ex.add_node(node)
-            ex.spin()
+            # EventsExecutor.spin() idles at 40-60 % CPU and ignores signals and shutdown here (rclpy 7.1.6):
+            # spin in bounded rounds instead, which every executor supports
+            never = Future()
+            while rclpy.ok(context=node.context):
+                ex.spin_until_future_complete(never, timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as exc:
