@@ -37,13 +37,14 @@ fes_controller_node:
     es_max: 50.0
     delay_compensation: none
     ff_lead: 0.08
-    ff_gain: 0.5
+    ff_gain: 0.7
     ff_feedback_scale: 1.0
     ff_k_m: 10.0
     ff_pw_threshold: 50.0
     ff_pw_saturation: 400.0
     ff_tau_max_extension: 40.0
     ff_tau_max_flexion: 25.0
+    ff_predictor: 0.06
     ff_hip: false
     ff_hip_units_per_nm: 0.5
     thigh_mass: 8.0

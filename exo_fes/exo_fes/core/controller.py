@@ -4,9 +4,11 @@
   (motors), its knee rows drive the muscles (§3.0, §3.3).
 - Integral knee-torque loop (15)-(18) with the time-varying virtual knee spring K(t) (30-harmonic series), using
   the previous tick's u_s in (11) (D17), optional anti-windup (D10).
-- Optional delay-aware variant (beyond the paper): a feedforward of the reference gait's knee muscle demand,
-  computed by inverse dynamics of the leg model on q_d and expressed as the pulse width the nominal muscle
-  needs, evaluated ``ff_lead`` seconds ahead so that it arrives through the muscle's delay on time.
+- Optional delay-aware variant (beyond the paper, ``delay_compensation: feedforward``): (a) a feedforward of the
+  reference gait's knee muscle demand, computed by inverse dynamics of the leg model on q_d and expressed as the
+  pulse width the nominal muscle needs, evaluated ``ff_lead`` seconds ahead so that it arrives through the
+  muscle's delay on time; (b) a predictor in the knee rows of (7): the error predicted ``ff_predictor`` seconds
+  ahead, e + T_p ė (phase lead against the delay that makes the paper's high-gain loop limit-cycle).
 
 Vectors use this project's order [left_hip, left_knee, right_hip, right_knee] and convention (hip flexion +, knee
 flexion −; + torque accelerates + angle, so + knee torque extends). The laws are sign-covariant, so (6)-(19) hold
@@ -60,13 +62,15 @@ class FesControllerConfig:
     # delay-aware variant (beyond the paper)
     delay_compensation: str = "none"     # "none" (paper) or "feedforward"
     ff_lead: float = 0.08                # [s] how far ahead the reference demand is evaluated (≈ muscle delay)
-    ff_gain: float = 0.5                 # scale on the feedforward command (1.0 over-drives stance: contact)
+    ff_gain: float = 0.7                 # scale on the feedforward command (1.0 over-drives stance: contact)
     ff_feedback_scale: float = 1.0       # scale on the knee rows' feedback of (11) while the feedforward is on
     ff_k_m: float = 10.0                 # [us/unit] k_m of (21) the feedforward is divided by (same as allocator)
     ff_pw_threshold: float = 50.0        # [us] nominal muscle model used to invert torque → pulse width
     ff_pw_saturation: float = 400.0      # [us]
     ff_tau_max_extension: float = 40.0   # [N m] nominal quadriceps torque
     ff_tau_max_flexion: float = 25.0     # [N m] nominal hamstrings torque
+    ff_predictor: float = 0.06           # [s] delay-aware variant: knee rows of (7) use the error predicted this far
+    #                                      ahead, e + T_p ė (phase lead against the muscle delay)
     ff_hip: bool = False                 # also feed the hip motors the reference's inverse-dynamics torque
     ff_hip_units_per_nm: float = 0.5     # [unit/N m] hip feedforward in (11) units per N m (1/(k_e·A/unit·N m/A))
     # nominal leg model for the feedforward (spec §2.4, Winter 70 kg + exo links)
@@ -94,7 +98,7 @@ class FesControllerConfig:
         for name in ("alpha", "k1", "k6", "stiffness_period", "sat_eps_r", "sat_eps_es", "es_max", "ff_k_m"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"fes controller: {name} must be > 0")
-        for name in ("k2", "k3", "k4", "k5", "k7", "k8", "ff_lead", "ff_gain", "ff_feedback_scale"):
+        for name in ("k2", "k3", "k4", "k5", "k7", "k8", "ff_lead", "ff_gain", "ff_feedback_scale", "ff_predictor"):
             if getattr(self, name) < 0:
                 raise ValueError(f"fes controller: {name} must be >= 0")
         if min(self.stiffness_k1, self.stiffness_k2) <= 0 or not 1 <= self.stiffness_harmonics <= 200:
@@ -304,7 +308,13 @@ class HybridFesController:
         e_si = ref.q - q
         e = self._scale * e_si
         edot = self._scale * (ref.qd - qd)
-        r = edot + c.alpha * e
+        if self.feedforward is not None and c.ff_predictor > 0.0:
+            # delay-aware variant: predicted knee error e(t + T_p) ≈ e + T_p ė in the knee rows of (7)
+            e_pred = e.copy()
+            e_pred[list(KNEE_IDX)] += c.ff_predictor * edot[list(KNEE_IDX)]
+            r = edot + c.alpha * e_pred
+        else:
+            r = edot + c.alpha * e  # (7)
         z_norm = math.sqrt(float(e @ e + r @ r))
         u_kappa = np.zeros(4)
         u_ff = np.zeros(4)

@@ -27,7 +27,7 @@ from exo_fes.core.evaluate import PAPER, TrialSpec, run_trial, trial_metrics, wi
 
 VARIANTS = {
     "paper": {},
-    "delay_aware": {"delay_compensation": "feedforward"},
+    "delay_aware": {"delay_compensation": "feedforward", "ff_gain": 0.7, "ff_lead": 0.08, "ff_predictor": 0.06},
 }
 
 
