@@ -256,3 +256,23 @@ def test_s9_sequencer_and_latch():
     assert latch.tripped and latch.reasons == ["a", "b"] and latch.trip_time == 1.0
     latch.reset()
     assert not latch.tripped
+
+
+def test_delay_aware_variant_feedforward_and_predictor_act_on_knees_only():
+    paper = _ctrl()
+    aware = _ctrl(delay_compensation="feedforward", ff_hip=False)
+    for c in (paper, aware):
+        c.enable(True, False)
+    ref = paper.reference.sample(0.4)
+    q = ref.q - np.radians([1.0, -1.0, 1.0, -1.0])
+    qd = ref.qd - np.radians([5.0, 5.0, 5.0, 5.0])
+    a = paper.update(FesInput(0.4, q, qd, np.zeros(2)))
+    b = aware.update(FesInput(0.4, q, qd, np.zeros(2)))
+    assert np.all(a.u_ff == 0) and np.all(b.u_ff[[0, 2]] == 0) and np.any(b.u_ff[[1, 3]] != 0)
+    # predictor: knee r = ė + α (e + T_p ė); hips unchanged except through ‖z‖
+    assert b.r[[1, 3]] == pytest.approx(a.r[[1, 3]] + 20.0 * 0.06 * np.degrees(ref.qd - qd)[[1, 3]])
+    assert b.r[[0, 2]] == pytest.approx(a.r[[0, 2]])
+    # feedforward pulse width of the nominal muscle: threshold + share of the span, signed like u_m
+    ff = aware.feedforward
+    assert ff.pulse_width_for(20.0) == pytest.approx(50.0 + 0.5 * 350.0)
+    assert ff.pulse_width_for(-25.0) == pytest.approx(-400.0) and ff.pulse_width_for(0.0) == 0.0
