@@ -114,12 +114,14 @@ class WalkSeries:
     cuff_torque: np.ndarray       # [n, 2] N m, interaction (cuff) torque at the hips, generalized forces
     motor_torque: np.ndarray      # [n, 4] N m, applied motor torque (after the last hop)
     swing: np.ndarray             # [n, 2] bool, the leg has no ground contact
+    knee_velocity: np.ndarray     # [n, 2] rad/s (the knees get only the last hop's damping beyond its limit)
     fallen: bool
     label: str = ""
 
     def __post_init__(self) -> None:
         n = self.t.size
-        for name in ("phase", "hip_angle", "hip_velocity", "human_torque", "cuff_torque", "motor_torque", "swing"):
+        for name in ("phase", "hip_angle", "hip_velocity", "human_torque", "cuff_torque", "motor_torque", "swing",
+                     "knee_velocity"):
             if getattr(self, name).shape[0] != n:
                 raise WalkEvalError(f"walk series '{self.label}': {name} has {getattr(self, name).shape[0]} rows, "
                                     f"t has {n}")
@@ -134,7 +136,7 @@ class WalkSeries:
         swing = np.column_stack([~np.asarray(truth["left_contact"], bool), ~np.asarray(truth["right_contact"], bool)])
         return WalkSeries(np.asarray(t, float), np.asarray(truth["gait_phase"], float), q[:, [3, 5]], v[:, [3, 5]],
                           hum[:, [1, 3]], cuff[:, [1, 3]], np.asarray(truth["motor_torque"], float), swing,
-                          bool(fallen), label)
+                          v[:, [4, 6]], bool(fallen), label)
 
     @staticmethod
     def from_trial_log(log: Any, label: str = "") -> "WalkSeries":
@@ -146,14 +148,31 @@ class WalkSeries:
         np.savez_compressed(path, t=self.t, phase=self.phase, hip_angle=self.hip_angle,
                             hip_velocity=self.hip_velocity, human_torque=self.human_torque,
                             cuff_torque=self.cuff_torque, motor_torque=self.motor_torque, swing=self.swing,
-                            fallen=np.array(self.fallen), label=np.array(self.label))
+                            knee_velocity=self.knee_velocity, fallen=np.array(self.fallen), label=np.array(self.label))
         return path
 
     @staticmethod
     def load(path: str | Path) -> "WalkSeries":
         with np.load(path) as z:
+            # files written before the knee velocity was kept: NaN (the figures do not use it)
+            kv = z["knee_velocity"] if "knee_velocity" in z.files else np.full((z["t"].size, 2), np.nan)
             return WalkSeries(z["t"], z["phase"], z["hip_angle"], z["hip_velocity"], z["human_torque"],
-                              z["cuff_torque"], z["motor_torque"], z["swing"], bool(z["fallen"]), str(z["label"]))
+                              z["cuff_torque"], z["motor_torque"], z["swing"], kv, bool(z["fallen"]), str(z["label"]))
+
+    def knee_torque_outside_damping(self, velocity_limit: float, margin: float = 0.2) -> float:
+        """Largest |knee motor torque| where the last hop's velocity damping cannot explain it (the knee, in this
+        or the two previous samples, under ``velocity_limit − margin``; or the torque along the motion). 0 = the
+        knees got no torque but that damping."""
+        worst = 0.0
+        for j, k in enumerate(KNEES):
+            v = self.knee_velocity[:, j]
+            tau = self.motor_torque[:, k]
+            fast = np.abs(v) > velocity_limit - margin
+            near = fast | np.roll(fast, 1) | np.roll(fast, 2)
+            bad = np.abs(tau[~near])
+            along = np.abs(tau[near & (tau * v > 1e-9)])
+            worst = max(worst, float(bad.max()) if bad.size else 0.0, float(along.max()) if along.size else 0.0)
+        return worst
 
 
 @dataclass(frozen=True, slots=True)

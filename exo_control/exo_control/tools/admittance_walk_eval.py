@@ -30,6 +30,8 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from exo_control.core.admittance_controller import RuntimeConfig
 from exo_control.tools.admittance_walk import (
     AdmittanceHips,
@@ -253,11 +255,11 @@ def cmd_bags(args: argparse.Namespace) -> int:
     series_on = dataclasses.replace(on.series, label=label)
     for name, b in ((BASELINE, off), (label, bag_on)):
         s = b.series
-        knee = float(abs(s.motor_torque[:, [1, 3]]).max()) if s.t.size else math.nan
+        knee = s.knee_torque_outside_damping(float(np.min(sim_limits(_node_params("sim")).velocity)))
         _print(f"bag {name}: {s.t.size} ground-truth samples over {s.t[-1] - s.t[0]:.1f} s, {b.commands} "
-               f"joint_torque_cmd {list(b.command_names)} from {list(b.command_sources)}; max |knee motor torque| "
-               f"{knee:.3g} N m; admittance states {list(b.admittance_states)}; diagnostics at ERROR "
-               f"{list(b.diagnostics_errors) or 'none'}; fallen {s.fallen}")
+               f"joint_torque_cmd {list(b.command_names)} from {list(b.command_sources)}; knee motor torque beyond the "
+               f"last hop's velocity damping {knee:.3g} N m; admittance states {list(b.admittance_states)}; "
+               f"diagnostics at ERROR {list(b.diagnostics_errors) or 'none'}; fallen {s.fallen}")
     try:
         sim_params = _node_params("sim")
         text, _ = evaluate({BASELINE: [off.series], label: [series_on]}, {label: design}, args.drop,
