@@ -30,7 +30,7 @@ from .trial import TrialLog, derive, empty_arrays
 
 JOINTS = ("left_hip", "left_knee", "right_hip", "right_knee")
 #: bump when log_from_bag changes: finished graph trials are then converted again from their bags
-CONVERTER_VERSION = 2
+CONVERTER_VERSION = 3
 TOPICS = ("/joint_states", "/imu", "/foot_force/left", "/foot_force/right", "/sim/ground_truth", "/gait_state",
           "/interaction_torque", "/interaction_torque_desired", "/joint_torque_cmd")
 
@@ -111,6 +111,8 @@ def log_from_bag(bag: str | Path, spec: TrialSpec | None = None, dt: float = 0.0
         d = by_topic["/interaction_torque_desired"].get(st)
         if d is not None and d.valid:
             a["desired"][i] = d.torque
+        else:
+            a["desired"][i] = np.nan    # unknown tau*: the rendering metric leaves the row out (not tau* = 0)
         missing["/interaction_torque_desired"] += d is None
         c = by_topic["/joint_torque_cmd"].get(st)
         if c is not None:

@@ -140,10 +140,10 @@ def summarize_trial(log: Any, cfg: Any) -> TrialSummary:
     # C9: range of τ*, and the largest per-tick jump with and without the 5 Hz filter
     if mode == "rendering":
         d, raw = desired[sel], log["desired_raw"][sel]
-        f["c9_min"] = d.min(axis=0).tolist()
-        f["c9_max"] = d.max(axis=0).tolist()
-        f["c9_jump_filtered"] = float(np.max(np.abs(np.diff(d, axis=0)))) if d.shape[0] > 1 else float("nan")
-        f["c9_jump_raw"] = float(np.max(np.abs(np.diff(raw, axis=0)))) if raw.shape[0] > 1 else float("nan")
+        f["c9_min"] = np.nanmin(d, axis=0).tolist()
+        f["c9_max"] = np.nanmax(d, axis=0).tolist()
+        f["c9_jump_filtered"] = float(np.nanmax(np.abs(np.diff(d, axis=0)))) if d.shape[0] > 1 else float("nan")
+        f["c9_jump_raw"] = float(np.nanmax(np.abs(np.diff(raw, axis=0)))) if raw.shape[0] > 1 else float("nan")
     # C11: oscillation of the command, saturation, QP fallbacks
     dt = log.dt
     cmd = log["cmd"][sel]
