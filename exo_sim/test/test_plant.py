@@ -100,12 +100,6 @@ def test_standing_grf_sums_to_weight_and_splits_by_geometry(offsets):
     assert fr[1] == pytest.approx(expected_fr, abs=0.01 * w)
 
 
-CHATTER = ("known defect (issue 3 report): the landing foot touches the belt ~1.5 % of the cycle before the planned "
-           "heel strike with ~zero load, rebounds off the compliant belt by < 0.5 mm and lands again ~0.1 s later: "
-           "two heel-strike events per leg and cycle (the whole-body sway and the contact-sink offset that made the "
-           "trailing foot lift are fixed by the human's inverse-dynamics feedforward and the sink in the reference)")
-
-
 def test_walking_alpha_moves_continuously_from_foot_to_foot_in_double_stance():
     sim = ExoSim(SimConfig(drives_enabled=False))
     log = run_trial(sim, ZeroTorque(), 9.0, progress=False)
@@ -126,10 +120,11 @@ def test_walking_alpha_moves_continuously_from_foot_to_foot_in_double_stance():
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason=CHATTER)
 def test_no_drive_exo_with_human_tracks_the_reference_for_60_s_without_falling_or_chatter():
     """Stated figures: RMS joint tracking error < 1 deg after the first 10 s; one heel strike per leg per
-    cycle (contact chatter would add extra touch-downs) after the human's feedforward has adapted (20 s)."""
+    cycle (contact chatter would add extra touch-downs) after the human's feedforward has adapted (20 s). A touch-down
+    is the plant's own contact activation (no load threshold or debounce), so a real rebound would count; the
+    person's loading response (human_landing_load) is what keeps an early-landing foot on the belt."""
     sim = ExoSim(SimConfig(drives_enabled=False))
     log = run_trial(sim, ZeroTorque(), 60.0, progress=False)
     assert not sim.fallen and log.steps == int(round(60.0 / sim.dt))

@@ -92,6 +92,11 @@ class SimConfig:
                                 "load share (the person carries their body, it does not sway over the stance ankle "
                                 "and land the swing foot early); swing_dynamics = only the swinging legs; none = "
                                 "impedance and learning only", choices=HUMAN_FEEDFORWARDS)
+    human_landing_load: float = _f(80.0, "loading response [N]: from the touch-down of the leading foot (late "
+                                   "swing or the first double stance) the person presses it onto the belt with "
+                                   "at least this force, less the planned load share it already carries (a "
+                                   "touched-down foot is stance for the person, it does not hover and rebound); "
+                                   "0 = off", 0.0, 500.0)
     human_learning_bins: int = _f(150, "phase bins of the learnt feedforward per gait cycle", 20, 2000)
     cuff_stiffness: list = _f([1905.0, 1905.0, 1905.0, 1905.0, 1905.0], "cuffs: torsional cuff stiffness "
                               "[Nm/rad] of backpack, L thigh, L shank, R thigh, R shank (admittance-shaping paper "

@@ -222,6 +222,10 @@ class ExoSim:
                      and c.contact_stiffness > 0.0)
         self.learn_rate = c.human_learning_rate if c.gait == "walk" else 0.0
         self.learn_bins = int(c.human_learning_bins)
+        on_belt = c.gait == "walk" and c.contact_enabled and not c.suspended
+        self.landing_load = c.human_landing_load if on_belt else 0.0
+        self.beta = float(c.stance_fraction)
+        self.weight = self.plant.total_mass * c.gravity
         self._zero5 = np.zeros(5)
         self.mu = c.friction_coefficient
         self.kappa = c.contact_correction
@@ -389,6 +393,8 @@ class ExoSim:
         # reference and learnt feedforward once per tick (the reference is extrapolated linearly in the substeps)
         self.gait.sample_into(self.t, self._qr, self._vr)
         ff = self._feedforward()
+        if self.landing_load > 0.0 and (self.active[0] or self.active[1]):
+            ff = ff + self._loading_response()
         n = self.substeps
         h = self.h
         acc_h = np.zeros(5)
@@ -483,6 +489,33 @@ class ExoSim:
         w = u - int(u)
         tab = self.ff_table
         return ff + tab[b] + w * (tab[(b + 1) % self.learn_bins] - tab[b])
+
+    def _loading_response(self) -> np.ndarray:
+        """The person's loading response (``human_landing_load``): a leading foot that has touched down, in its late
+        swing or first double stance, is stance for the person, who presses it onto the belt with a downward force
+        P = max(0, P_landing − share W) (share: the planned load share (8) it already carries through the
+        feedforward), as the human torque −J_yᵀ P on [θ0, hip, knee] (J_y: the ankle's vertical Jacobian row at
+        the last substep). Without it a foot that meets the compliant belt a few ms before the planned heel strike
+        carries no load, rebounds by < 0.5 mm and lands again ~0.1 s later (contact chatter)."""
+        ph = self.gait.phase(self.t)
+        beta = self.beta
+        width = beta - 0.5
+        out = np.zeros(5)
+        for leg, offset in ((0, 0.0), (1, 0.5)):
+            if not self.active[leg]:
+                continue
+            p = (ph - offset) % 1.0
+            if p < width:                       # first double stance: the planned share grows by a smoothstep
+                s = p / width
+                share = s * s * (3.0 - 2.0 * s)
+            elif p >= 0.5 * (1.0 + beta):       # second half of the swing: touched down early
+                share = 0.0
+            else:
+                continue
+            load = self.landing_load - share * self.weight
+            if load > 0.0:
+                out -= load * self._Jall[2 * leg + 1, 2:]
+        return out
 
     def _learn(self, fb: np.ndarray) -> None:
         """Feedback-error learning (Kawato): per gait cycle, the phase-indexed feedforward takes over
