@@ -108,6 +108,7 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
     gl = np.zeros((n, 2))
     gr = np.zeros((n, 2))
     truth: dict[str, list] = {k: [] for k in _TRUTH_FIELDS}
+    truth_cols = [truth[k] for k in _TRUTH_FIELDS]
     wall0 = time.monotonic()
     last = wall0
     done = 0
@@ -117,7 +118,7 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
         if stim is not None and not isinstance(stim, StimInput):
             raise TypeError("controller.stim must return a StimInput or None")
         sample = sim.step(cmd, stim)
-        tr = sim.truth
+        rec = sim.truth_record()
         t[k] = sample.t
         cols["q"][k] = sample.q
         cols["qd"][k] = sample.qd
@@ -127,8 +128,8 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
         rate[k] = sample.pitch_rate
         gl[k] = sample.grf_left
         gr[k] = sample.grf_right
-        for f in _TRUTH_FIELDS:
-            truth[f].append(getattr(tr, f))
+        for col, x in zip(truth_cols, rec):
+            col.append(x)
         done = k + 1
         if progress and (k & 255) == 0:
             now = time.monotonic()
@@ -136,7 +137,7 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
                 last = now
                 print(f"[run_trial] sim {sample.t:6.1f}/{duration:.1f} s, heel strikes {sim.heel_strikes}, "
                       f"{sample.t / (now - wall0):.1f}x real time", file=sys.stderr, flush=True)
-        if stop_on_fall and tr.fallen:
+        if stop_on_fall and sim.fallen:
             break
     wall = time.monotonic() - wall0
     sl = slice(0, done)

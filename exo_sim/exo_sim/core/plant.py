@@ -341,6 +341,9 @@ class ExoSim:
         if self.muscles is not None:
             self.muscles.reset()
         self._idle_ticks = 0
+        self._stim_seen = None
+        self._stimulating = False
+        self._muscles_resting = False
         self.active = [False, False]
         self.slip = [0, 0]
         self.anchor = np.zeros(2)
@@ -360,13 +363,22 @@ class ExoSim:
         tau_link = np.zeros(4)
         z = np.zeros(2)
         self._last_sample = self.sensors.measure(0.0, self.q, self.v, tau_link, z, z)
-        self._truth = self._make_truth(np.zeros(5), np.zeros(5), np.zeros(4), np.zeros(4), np.zeros(2), z, z,
-                                       tau_link, 0)
+        self._make_truth(np.zeros(5), np.zeros(5), np.zeros(4), np.zeros(4), np.zeros(2), z, z, tau_link, 0)
         return self._last_sample
 
     # ------------------------------------------------------------------------------------------------------
     @property
     def truth(self) -> GroundTruth:
+        """What really happened during the last control tick (built on first read)."""
+        if self._truth is None:
+            t, tau_int, tau_h, tau_m, tau_f, muscle, gl, gr, lc, rc, q, v, events, fallen, tau_link = self._raw
+            self._truth = GroundTruth(
+                t=t, interaction_torque=np.array(tau_int, float), human_torque=np.array(tau_h, float),
+                motor_torque=np.array(tau_m, float), friction_torque=-np.array(tau_f, float),
+                muscle_torque=np.array(muscle, float), grf_left=np.array(gl, float), grf_right=np.array(gr, float),
+                left_contact=lc, right_contact=rc, alpha=self._alpha(float(gl[1]), float(gr[1]), lc, rc), q=q.copy(),
+                v=v.copy(), gait_phase=self.gait.phase(t), events=events, fallen=fallen,
+                link_torque=np.array(tau_link, float))
         return self._truth
 
     @property
@@ -438,8 +450,7 @@ class ExoSim:
                 abs(self.q[2]) > self.config.fall_pitch:
             self.fallen = True
         tau_link = acc_link * inv
-        self._truth = self._make_truth(acc_int * inv, acc_h * inv, tau_m, acc_f * inv, muscle, grf[0], grf[1],
-                                       tau_link, events)
+        self._make_truth(acc_int * inv, acc_h * inv, tau_m, acc_f * inv, muscle, grf[0], grf[1], tau_link, events)
         self._last_sample = self.sensors.measure(self.t, self.q, self.v, tau_link, grf[0], grf[1])
         return self._last_sample
 
@@ -450,13 +461,19 @@ class ExoSim:
         is then exactly at its rest state: zero torque, fatigue recovered)."""
         if self.muscles is None:
             return self._zero2
-        stimulating = bool(np.any(s.pulse_width > 0.0) and np.any(s.current > 0.0))
-        if stimulating:
+        if s is not self._stim_seen:     # the same StimInput is held between commands: test it once
+            self._stim_seen = s
+            self._stimulating = bool(np.any(s.pulse_width > 0.0) and np.any(s.current > 0.0))
+        if self._stimulating:
             self._idle_ticks = 0
+            self._muscles_resting = False
         else:
+            if self._muscles_resting:    # not stepped since it was found at rest: still exactly at rest
+                return self._zero2
             self._idle_ticks += 1
             at_rest = max(self.muscles.activation) < 1e-12 and float(self.muscles.fatigue.min()) >= 1.0 - 1e-12
             if at_rest and self._idle_ticks > self._muscle_delay_ticks:
+                self._muscles_resting = True
                 return self._zero2
         tau = np.asarray(self.muscles.step(s.pulse_width, s.current, s.frequency, self.q[[4, 6]], self.v[[4, 6]]),
                          dtype=float)
@@ -852,25 +869,31 @@ class ExoSim:
         raise RuntimeError("contact active set did not converge in 8 iterations")
 
     # ------------------------------------------------------------------------------------------------------
-    def _make_truth(self, tau_int, tau_h, tau_m, tau_f, muscle, grf_l, grf_r, tau_link, events) -> GroundTruth:
-        fl, fr = float(grf_l[1]), float(grf_r[1])
-        lc, rc = bool(self.active[0]), bool(self.active[1])
-        if lc and not rc:
-            alpha = 1.0
-        elif rc and not lc:
-            alpha = 0.0
-        elif fl + fr > 1e-6:
-            alpha = min(1.0, max(0.0, fl / (fl + fr)))
-        else:
-            alpha = 0.5
+    def _make_truth(self, tau_int, tau_h, tau_m, tau_f, muscle, grf_l, grf_r, tau_link, events) -> None:
+        """Keep the tick's raw truth; the GroundTruth is built only when ``truth`` is read (the batch mode takes
+        ``truth_record()``). The arrays passed in are fresh per tick and never modified afterwards."""
         self.events_total |= events
-        return GroundTruth(
-            t=self.t, interaction_torque=np.array(tau_int, float), human_torque=np.array(tau_h, float),
-            motor_torque=np.array(tau_m, float), friction_torque=-np.array(tau_f, float),
-            muscle_torque=np.array(muscle, float), grf_left=np.array(grf_l, float), grf_right=np.array(grf_r, float),
-            left_contact=lc, right_contact=rc, alpha=alpha, q=self.q.copy(), v=self.v.copy(),
-            gait_phase=self.gait.phase(self.t), events=int(events), fallen=bool(self.fallen),
-            link_torque=np.array(tau_link, float))
+        self._truth = None
+        self._raw = (self.t, tau_int, tau_h, tau_m, tau_f, muscle, grf_l, grf_r, bool(self.active[0]),
+                     bool(self.active[1]), self.q.copy(), self.v.copy(), int(events), bool(self.fallen), tau_link)
+
+    @staticmethod
+    def _alpha(fl: float, fr: float, lc: bool, rc: bool) -> float:
+        """Vertical load share of the left foot (8): 1 / 0 in single stance, 0.5 with no load."""
+        if lc and not rc:
+            return 1.0
+        if rc and not lc:
+            return 0.0
+        if fl + fr > 1e-6:
+            return min(1.0, max(0.0, fl / (fl + fr)))
+        return 0.5
+
+    def truth_record(self) -> tuple:
+        """The last tick's ground truth as a tuple in ``batch._TRUTH_FIELDS`` order, without building a
+        GroundTruth (the arrays are the plant's own per-tick ones: read, do not modify)."""
+        t, tau_int, tau_h, tau_m, tau_f, muscle, gl, gr, lc, rc, q, v, events, fallen, tau_link = self._raw
+        return (tau_int, tau_h, tau_m, -tau_f, muscle, gl, gr, lc, rc, self._alpha(gl[1], gr[1], lc, rc), q, v,
+                self.gait.phase(t), events, fallen, tau_link)
 
     # ------------------------------------------------------------------------------------------------------
     def energy(self) -> float:
