@@ -12,6 +12,7 @@ paper's, claims C1-C7 and C10-C16 with pass/fail) and PNG plots.
 from __future__ import annotations
 
 import argparse
+import fnmatch
 import json
 import math
 import multiprocessing as mp
@@ -302,6 +303,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--exo-sim-duration", type=float, default=60.0)
     ap.add_argument("--quick", action="store_true", help="1 seed, 40 s trials, 20 s sweep (smoke run)")
     ap.add_argument("--fresh", action="store_true", help="ignore finished trials in --out")
+    ap.add_argument("--only", nargs="+", default=None, metavar="PATTERN",
+                    help="run only the trials whose names match these shell patterns (the summary uses all done)")
     args = ap.parse_args(argv)
     if args.quick:
         args.seeds, args.duration, args.sweep_duration = 1, 40.0, 40.0
@@ -315,6 +318,8 @@ def main(argv: list[str] | None = None) -> int:
     todo = []
     for name, spec in jobs.items():
         f = out / "trials" / f"{name}.json"
+        if args.only and not any(fnmatch.fnmatch(name, pat) for pat in args.only) and not f.exists():
+            continue
         if f.exists() and not args.fresh:
             old = json.loads(f.read_text())
             if _same_spec(old.get("spec") or {}, spec):
