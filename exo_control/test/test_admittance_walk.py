@@ -83,6 +83,8 @@ def test_series_roundtrip_and_phase_profile(tmp_path):
     p = s.save(tmp_path / "s.npz")
     r = WalkSeries.load(p)
     assert np.array_equal(r.hip_angle, s.hip_angle) and r.label == s.label and r.fallen is False
+    cut = s.until(12.0)
+    assert cut.t[-1] <= 12.0 and cut.t.size == int(12.0 / 0.003) + 1 and cut.knee_velocity.shape == (cut.t.size, 2)
     prof = phase_profile([s, r], drop=5.0, bins=50, label="no-drive")
     # each hip against its own cycle: both hips give the same curve
     assert np.allclose(prof.hip_angle, 0.1 + 0.3 * np.sin(2 * np.pi * prof.percent / 100.0), atol=0.02)

@@ -159,6 +159,13 @@ class WalkSeries:
             return WalkSeries(z["t"], z["phase"], z["hip_angle"], z["hip_velocity"], z["human_torque"],
                               z["cuff_torque"], z["motor_torque"], z["swing"], kv, bool(z["fallen"]), str(z["label"]))
 
+    def until(self, t_end: float) -> "WalkSeries":
+        """The samples up to ``t_end`` [s] (e.g. a batch trial cut to a graph bag's length)."""
+        m = self.t <= t_end
+        return WalkSeries(self.t[m], self.phase[m], self.hip_angle[m], self.hip_velocity[m], self.human_torque[m],
+                          self.cuff_torque[m], self.motor_torque[m], self.swing[m], self.knee_velocity[m],
+                          self.fallen, self.label)
+
     def knee_torque_outside_damping(self, velocity_limit: float, margin: float = 0.2) -> float:
         """Largest |knee motor torque| where the last hop's velocity damping cannot explain it (the knee, in this
         or the two previous samples, under ``velocity_limit − margin``; or the torque along the motion). 0 = the
@@ -463,8 +470,10 @@ def format_comparison(comps: list[Comparison], preds: dict[str, Prediction] | No
     return "\n".join(lines)
 
 
-def plot_profiles(path: str | Path, profiles: list[PhaseProfile], title: str = "") -> Path:
-    """Hip angle, human hip torque and exo hip torque vs gait-cycle percent, one line per condition (PNG)."""
+def plot_profiles(path: str | Path, profiles: list[PhaseProfile], title: str = "",
+                  swing_from: float | None = None) -> Path:
+    """Hip angle, human hip torque and exo hip torque vs gait-cycle percent, one line per condition (PNG);
+    ``swing_from`` [%] shades the planned swing (the stance share of the reference gait)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -482,6 +491,8 @@ def plot_profiles(path: str | Path, profiles: list[PhaseProfile], title: str = "
     axes[2].set_xlabel("gait cycle [%] (own heel strike = 0)")
     for ax in axes:
         ax.grid(True, alpha=0.3)
+        if swing_from is not None:
+            ax.axvspan(swing_from, 100.0, color="C0", alpha=0.07, label="swing" if ax is axes[0] else None)
     axes[0].legend(fontsize=8, loc="best")
     if title:
         axes[0].set_title(title, fontsize=9)

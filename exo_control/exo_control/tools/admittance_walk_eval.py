@@ -145,7 +145,7 @@ def _print(msg: str) -> None:
 
 
 def evaluate(groups: dict[str, list[WalkSeries]], designs: dict[str, Design], drop: float, gait_cycle: float,
-             plot: Path | None, title: str) -> tuple[str, list[Comparison]]:
+             plot: Path | None, title: str, swing_from: float | None = None) -> tuple[str, list[Comparison]]:
     """Figures of every condition against the baseline group; returns the text and the comparisons."""
     base = [cycle_figures(s, drop) for s in groups[BASELINE]]
     prof_base = phase_profile(groups[BASELINE], drop, label=BASELINE)
@@ -162,13 +162,18 @@ def evaluate(groups: dict[str, list[WalkSeries]], designs: dict[str, Design], dr
             preds[label] = one_dof_prediction(designs[label], w_gait, prof_base)
     text = format_comparison(comps, preds, title)
     if plot is not None:
-        plot_profiles(plot, profiles, title)
+        plot_profiles(plot, profiles, title, swing_from)
         text += f"\nplot: {plot}"
     return text, comps
 
 
 def _gait_cycle(sim_params: dict) -> float:
     return float(sim_params.get("gait_cycle", 3.0))
+
+
+def _swing_from(sim_params: dict) -> float:
+    """[%] of the own gait cycle where the planned swing starts (the reference's stance share)."""
+    return 100.0 * float(sim_params.get("stance_fraction", 0.7))
 
 
 def cmd_batch(args: argparse.Namespace) -> int:
@@ -220,7 +225,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
                    f"({time.monotonic() - t0:.0f} s elapsed)")
     for sp in specs:
         s = results[sp.key()]
-        groups[sp.label].append(s)
+        groups[sp.label].append(s if args.until is None else s.until(args.until))
         if s.fallen:
             fell.append(f"{sp.label} seed {sp.seed}")
     for label, d in designs.items():
@@ -231,7 +236,9 @@ def cmd_batch(args: argparse.Namespace) -> int:
     try:
         text, _ = evaluate(groups, designs, args.drop, _gait_cycle(sim_params), Path(args.plot) if args.plot else None,
                            f"batch: cuffs human, seeds {' '.join(map(str, args.seeds))}, {args.duration:g} s, "
-                           f"first {args.drop:g} s dropped")
+                           f"first {args.drop:g} s dropped"
+                           + (f", scored up to {args.until:g} s" if args.until is not None else ""),
+                           _swing_from(sim_params))
     except WalkEvalError as exc:
         print(f"admittance_walk_eval: error: {exc}", file=sys.stderr)
         return 1
@@ -265,7 +272,7 @@ def cmd_bags(args: argparse.Namespace) -> int:
         text, _ = evaluate({BASELINE: [off.series], label: [series_on]}, {label: design}, args.drop,
                            _gait_cycle(sim_params), Path(args.plot) if args.plot else None,
                            f"graph bags: {Path(args.baseline).name} vs {Path(args.assisted).name}, first "
-                           f"{args.drop:g} s dropped")
+                           f"{args.drop:g} s dropped", _swing_from(sim_params))
     except WalkEvalError as exc:
         print(f"admittance_walk_eval: error: {exc}", file=sys.stderr)
         return 1
@@ -336,6 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
     b.add_argument("--duration", type=float, default=35.0, help="simulated seconds per trial")
     b.add_argument("--drop", type=float, default=5.0, help="seconds dropped at the start")
+    b.add_argument("--until", type=float, default=None,
+                   help="score only up to this time [s] (e.g. a graph bag's length, for a like-for-like comparison)")
     b.add_argument("--designs", nargs="+", default=None,
                    help=f"gains YAMLs (default: config/{DEFAULT_DESIGNS[0]} and config/{DEFAULT_DESIGNS[1]})")
     b.add_argument("--rate", type=float, default=333.33, help="control rate [Hz] (333.33 or 1000)")
