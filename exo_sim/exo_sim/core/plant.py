@@ -209,12 +209,16 @@ class ExoSim:
         self.c17 = np.concatenate((np.zeros(3), self.c1))
         self.has_friction = bool(np.any(self.c0 > 0.0))
         self.h_c0_vs = h * self.c0 / self.vs
+        self.inv_vs = 1.0 / self.vs
+        self.hc07 = np.concatenate((np.zeros(3), self.h_c0_vs))
         # viscous friction is linear: its implicit part is constant
         self.arm_base = self.arm_base.copy()
         if not self.compliant:
             self.arm_base[3:] += h * self.c1
         self._arm = self.arm_base.copy()
         self.model.armature = self._arm
+        self.arm_c = self.arm_base + self.hc07           # armature at zero speed (friction slope h c0 / v_s)
+        self.D7 = self.Bh7 + self.hK7 + self.c17
         self.learn_mask = np.ones(5)
         if self.passive:
             self.learn_mask[[2, 4]] = 0.0
@@ -579,45 +583,56 @@ class ExoSim:
         γ = (J v − b)/h and R the contact compliance). Any slip, release or touch-down is resolved by the
         general active-set solver. Returns the tick sums of (human feedback torque, friction, link torque)."""
         model, data, h, n = self.model, self.data, self.h, self.substeps
-        Kh7, Bh7 = self.Kh7, self.Bh7
-        F0 = Kh7 * self._qr + Bh7 * self._vr          # human PD at the tick start, + feedforward
-        F0[2:] += ff
-        F1 = Kh7 * self._vr                            # reference advance within the tick
+        Kh7 = self.Kh7
+        hum0 = Kh7 * self._qr + self.Bh7 * self._vr    # human PD at the tick start, + feedforward
+        hum0[2:] += ff
+        F0 = hum0.copy()
+        F0[3:] += tau_m
+        hF1 = (h * Kh7) * self._vr                     # reference advance per substep
+        D7 = self.D7                                   # human B + implicit h K + viscous friction, folded
         c0 = self.c07
-        fric_acc = np.zeros(7)
-        link_acc = np.zeros(4)
+        hc0 = self.hc07
+        armc = self.arm_c
         Jall = self._Jall
         frames = self.plant.ankle_frames
-        arm = self._arm
+        q_sum = np.zeros(7)
+        v_sum = np.zeros(7)
+        th_sum = np.zeros(7)
+        pk_sum = np.zeros(7) if self.passive else None
+        v0 = self.v
         for k in range(n):
             q, v = self.q, self.v
             pin.computeJointJacobians(model, data, q)
             pin.updateFramePlacements(model, data)
             Jall[0:2] = pin.getFrameJacobian(model, data, frames[0], pin.LOCAL_WORLD_ALIGNED)[:2]
             Jall[2:4] = pin.getFrameJacobian(model, data, frames[1], pin.LOCAL_WORLD_ALIGNED)[:2]
-            hum = F0 + (k * h) * F1 - Kh7 * q - Bh7 * v  # human torque as generalized forces (7)
-            if self.passive:
-                self._passive_knees(q, v, muscle, hum[2:])
+            # f = human PD + ff − friction − h K v (implicit part) + motor, as generalized forces (7)
+            f = (F0 + k * hF1 if k else F0) - Kh7 * q - D7 * v
+            if pk_sum is not None:
+                pk = np.zeros(7)
+                self._passive_knees(q, v, muscle, pk[2:])
+                f += pk
+                pk_sum += pk
             if self.has_friction:
-                th = np.tanh(v / self.vs)
-                fric = c0 * th + self.c17 * v
-                arm[3:] = self.arm_base[3:] + self.h_c0_vs * (1.0 - th[3:] * th[3:])
-                model.armature = arm
-            else:
-                fric = self.c17 * v
-            f = hum - fric - self.hK7 * v
-            f[3:] += tau_m
+                th = np.tanh(v * self.inv_vs)
+                f -= c0 * th
+                th_sum += th
+                model.armature = armc - hc0 * (th * th)
             a = self._fast_contacts(q, v, f, acc_grf)
             if a is None:   # general path for this substep
                 v_free = v + h * pin.aba(model, data, q, v, f)
                 a = (self._contacts(q, v_free, pin.computeMinverse(model, data, q), acc_grf) - v) / h
-            acc_h += hum[2:]
-            fric_acc += fric
-            link_acc -= self.G * a[3:]
+            q_sum += q
+            v_sum += v
             self.v = v + h * a
             self.q = q + h * self.v
-        tau_f_sum = fric_acc[3:]
-        link_acc += n * tau_m - tau_f_sum
+        # tick sums from the substep sums: the human torque, friction (11), and the gauge τ_m − τ_f − G q̈
+        hum_sum = n * hum0 + (0.5 * n * (n - 1)) * hF1 - Kh7 * q_sum - self.Bh7 * v_sum
+        if pk_sum is not None:
+            hum_sum += pk_sum
+        acc_h += hum_sum[2:]
+        tau_f_sum = (c0 * th_sum + self.c17 * v_sum)[3:]
+        link_acc = n * tau_m - tau_f_sum - (self.G / h) * (self.v[3:] - v0[3:])
         fb_sum = (acc_h - n * ff) * self.learn_mask
         return fb_sum, tau_f_sum, link_acc
 
