@@ -637,46 +637,46 @@ class ExoSim:
         return fb_sum, tau_f_sum, link_acc
 
     def _fast_contacts(self, q: np.ndarray, v: np.ndarray, f: np.ndarray, acc_grf: np.ndarray):
-        """KKT step while all active contacts stick; None when the general solver must decide."""
-        model, data, h = self.model, self.data, self.h
-        P = self._P
-        for i in (0, 1):
-            p = data.oMf[self.plant.ankle_frames[i]].translation
-            P[i, 0] = p[0]
-            P[i, 1] = p[1]
+        """KKT step while all active contacts stick; None when the general solver must decide. Scalars are plain
+        Python floats here (numpy scalar indexing costs more than the arithmetic)."""
         if self.slip[0] or self.slip[1]:
             return None
-        for i in (0, 1):
-            if not self.active[i] and P[i, 1] + h * float(self._Jall[2 * i + 1] @ v) <= 0.0:
-                return None  # a touch-down: let the general solver activate it
-        key = (self.active[0], self.active[1])
-        if key == (False, False):
+        model, data, h = self.model, self.data, self.h
+        oMf, frames, Jall, active = data.oMf, self.plant.ankle_frames, self._Jall, self.active
+        px0, py0, _ = oMf[frames[0]].translation.tolist()
+        px1, py1, _ = oMf[frames[1]].translation.tolist()
+        if not active[0] and py0 + h * float(Jall[1] @ v) <= 0.0:
+            return None  # a touch-down: let the general solver activate it
+        if not active[1] and py1 + h * float(Jall[3] @ v) <= 0.0:
+            return None
+        if not (active[0] or active[1]):
             return pin.aba(model, data, q, v, f)
-        idx = self._stick_rows[key]
-        b4 = self._b4
         cg = -self.k_contact * self.c_gain
-        b4[0] = cg * (P[0, 0] - self.anchor[0])
-        b4[1] = cg * P[0, 1]
-        b4[2] = cg * (P[1, 0] - self.anchor[1])
-        b4[3] = cg * P[1, 1]
-        J = self._Jall[idx]
-        gamma = (J @ v - b4[idx]) / h
+        a0, a1 = self.anchor.tolist()
+        if active[0] and active[1]:
+            J = Jall
+            b = (cg * (px0 - a0), cg * py0, cg * (px1 - a1), cg * py1)
+        elif active[0]:
+            J = Jall[0:2]
+            b = (cg * (px0 - a0), cg * py0)
+        else:
+            J = Jall[2:4]
+            b = (cg * (px1 - a1), cg * py1)
+        gamma = (J @ v - np.array(b)) * (1.0 / h)
         a = pin.forwardDynamics(model, data, q, v, f, J, gamma, self.c_compliance)
-        lam = data.lambda_c
+        lam = data.lambda_c.tolist()
+        mu = self.mu
+        for r in range(0, len(lam), 2):
+            lt, ln = lam[r], lam[r + 1]
+            if ln < 0.0 or abs(lt) > mu * ln:
+                return None
         r = 0
         for i in (0, 1):
-            if key[i]:
-                lt, ln = lam[r], lam[r + 1]
-                if ln < 0.0 or abs(lt) > self.mu * ln:
-                    return None
-                r += 2
-        r = 0
-        for i in (0, 1):
-            if key[i]:
+            if active[i]:
                 acc_grf[i, 0] += lam[r] * h
                 acc_grf[i, 1] += lam[r + 1] * h
                 r += 2
-        return a.copy()
+        return a
 
     def _substep(self, tau_m: np.ndarray, muscle: np.ndarray, ff: np.ndarray, tk: float, acc_grf: np.ndarray):
         model, data, h = self.model, self.data, self.h
