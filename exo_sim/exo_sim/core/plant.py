@@ -402,7 +402,7 @@ class ExoSim:
             applied, self.cmd_prev = self.cmd_prev, cmd.copy()
         else:
             applied = cmd
-        tau_m = np.clip(applied, -self.tau_max, self.tau_max)
+        tau_m = np.minimum(np.maximum(applied, -self.tau_max), self.tau_max)   # np.clip costs 3x more
         if stim is not None:
             self.stim_prev = stim
         muscle = self._muscle_step(self.stim_prev)
@@ -414,16 +414,16 @@ class ExoSim:
         n = self.substeps
         h = self.h
         acc_h = np.zeros(5)
-        acc_int = np.zeros(5)
-        acc_f = np.zeros(4)
-        acc_link = np.zeros(4)
         acc_grf = np.zeros((2, 2))
-        acc_fb = np.zeros(5)
         q_prev, v_prev = self.q, self.v
         if self.fast:
             acc_fb, acc_f, acc_link = self._substeps_fast(tau_m, muscle, ff, acc_grf, acc_h)
             acc_int = acc_h
         else:
+            acc_int = np.zeros(5)
+            acc_f = np.zeros(4)
+            acc_link = np.zeros(4)
+            acc_fb = np.zeros(5)
             for k in range(n):
                 tau_h, tau_int, tau_f, tau_link, fb = self._substep(tau_m, muscle, ff, k * h, acc_grf)
                 acc_h += tau_h
