@@ -28,7 +28,8 @@ setup(
     zip_safe=True,
     maintainer="exo-stack maintainers",
     maintainer_email="maintainers@exo-stack.org",
-    description="Virtual-mass QP controller (WECC) with its baselines, haptic rendering, admittance-shaping hip controller and hip/knee tracking loops.",
+    description=("Virtual-mass QP controller (WECC) with its baselines, haptic rendering,"
+                 " admittance-shaping hip controller and hip/knee tracking loops."),
     license="Apache-2.0",
     entry_points={"console_scripts": CONSOLE_SCRIPTS},
 )
