@@ -65,10 +65,10 @@ sim_node:
     # planned stance feet and load share (no sway over the stance ankle, no early landing); swing_dynamics = only the
     # swinging legs; none = impedance + learning only
     human_feedforward: "inverse_dynamics"
-    # phase bins of the learnt feedforward per gait cycle
     # loading response [N]: from the touch-down of the leading foot (late swing or the first double stance) the
     # person presses it onto the belt with at least this force, less the planned load share it already carries; 0 = off
     human_landing_load: 80.0
+    # phase bins of the learnt feedforward per gait cycle
     human_learning_bins: 150
     # cuffs: torsional cuff stiffness [Nm/rad] of backpack, L thigh, L shank, R thigh, R shank (admittance-shaping pap
     cuff_stiffness: [1905.0, 1905.0, 1905.0, 1905.0, 1905.0]
