@@ -38,6 +38,7 @@ launch:
       on_exit: shutdown
       param:
         - {from: "$(find-pkg-share exo_config)/params/sim.yaml"}
+        - {name: truth_subscribers, value: 1}   # start once the recorder listens: the bag has the whole trial
         - {name: human_mode, value: cuffs}
         - {name: control_rate, value: "$(var rate)"}
         - {name: sim_time_mode, value: true}

@@ -31,6 +31,7 @@ launch:
         - {name: EXO_SIM_EXECUTOR, value: "$(var sim_executor)"}
       param:
         - {from: "$(find-pkg-share exo_config)/params/sim.yaml"}
+        - {name: truth_subscribers, value: 1}   # start once the recorder listens: the bag has the whole trial
         - {name: control_rate, value: "$(var rate)"}
         - {name: duration, value: "$(var duration)"}
         - {name: seed, value: "$(var seed)"}

@@ -24,6 +24,7 @@ launch:
       on_exit: shutdown
       param:
         - {from: "$(find-pkg-share exo_config)/params/sim.yaml"}
+        - {name: truth_subscribers, value: 1}   # start once the recorder listens: the bag has the whole trial
         - {name: duration, value: "$(var duration)"}
         - {name: seed, value: "$(var seed)"}
         - {name: drives_enabled, value: "$(var drives_enabled)"}

@@ -158,6 +158,8 @@ sim_node:
     # [s wall] hold at t = 0 (publishing the first sample) this long before stepping: recorders and controllers
     # discover the topics first
     start_delay: 0.0
+    # hold at t = 0 until sim/ground_truth has this many subscribers (1 = a recorder), at most start_wait s
+    truth_subscribers: 0
     # [s sim] exit 0 after this much simulated time (0 = forever)
     duration: 0.0
     # [s] per-joint command watchdog: a joint's last good command older than this -> zero torque on it

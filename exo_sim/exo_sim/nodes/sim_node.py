@@ -102,7 +102,7 @@ class SimNode(Node):
         for name, default in (("duration", 0.0), ("lockstep_timeout", 0.1), ("start_wait", 10.0),
                               ("command_timeout", 0.05), ("stim_timeout", 0.1), ("velocity_damping", 5.0),
                               ("diagnostics_rate", 2.0), ("progress_period", 5.0),
-                              ("start_delay", 0.0)):
+                              ("start_delay", 0.0), ("truth_subscribers", 0)):
             self._coerce_override(name, default)
         self.sim_time_mode = d("sim_time_mode", False, "false: wall-clock real time; true: simulated time as fast "
                                "as possible, publishing /clock", read_only=True)
@@ -115,6 +115,9 @@ class SimNode(Node):
         self.start_delay = d("start_delay", 0.0, "[s wall] hold at t = 0 (publishing the first sample) this long "
                              "before stepping, so recorders and controllers discover the topics", lo=0.0, hi=600.0,
                              read_only=True)
+        self.truth_subscribers = d("truth_subscribers", 0, "hold at t = 0 until sim/ground_truth has this many "
+                                   "subscribers (e.g. 1 = the recorder), at most start_wait s; 0 = do not wait",
+                                   lo=0, hi=100, read_only=True)
         self.duration = d("duration", 0.0, "[s sim] stop and exit 0 after this much simulated time (0 = forever)",
                           lo=0.0, hi=1e6, read_only=True)
         timeout = d("command_timeout", 0.05, "[s] per-joint command watchdog: older -> zero torque on that joint",
@@ -219,10 +222,25 @@ class SimNode(Node):
             f"sim_node ready: {mode}, control {self.config.control_rate:g} Hz ({self.sim.substeps} substeps), "
             f"human {self.config.human_mode}, gait {self.config.gait}, seed {self.config.seed}, duration "
             f"{self.duration:g} s, {self.sim.muscle_status}")
-        if self.start_delay > 0.0:
-            self._hold = self.create_timer(self.start_delay, self._start, clock=self._steady)
+        self._hold_until = time.monotonic() + self.start_delay
+        self._hold_limit = time.monotonic() + max(self.start_delay, self.start_wait)
+        if self.start_delay > 0.0 or self.truth_subscribers > 0:
+            self._hold = self.create_timer(0.02, self._maybe_start, clock=self._steady)
         else:
             self._start()
+
+    def _maybe_start(self) -> None:
+        """Leave the hold at t = 0 once start_delay has passed and the ground truth has its subscribers (a recorder
+        that discovers the topics late would otherwise miss the start of the trial), or after start_wait."""
+        now = time.monotonic()
+        if now < self._hold_until:
+            return
+        if self.pub_truth.get_subscription_count() < self.truth_subscribers and now < self._hold_limit:
+            return
+        if self.pub_truth.get_subscription_count() < self.truth_subscribers:
+            self.get_logger().warn(f"starting without the expected {self.truth_subscribers} sim/ground_truth "
+                                   f"subscriber(s) after {self.start_wait:g} s")
+        self._start()
 
     def _start(self) -> None:
         hold = getattr(self, "_hold", None)
