@@ -40,7 +40,8 @@ def walk_bag(tmp_path_factory):
         assert rec.wait_for_line("recording into", 60.0), rec.lines[-10:]
         sim = g.start("sim_node", [_exe("exo_sim", "sim_node"), "--ros-args", "--params-file",
                                    ROOT / "config/params/sim.yaml", "-p", "sim_time_mode:=true", "-p", "duration:=4.2",
-                                   "-p", "gait_cycle:=1.5", "-p", "start_delay:=2.0", "-p", "drives_enabled:=false"],
+                                   "-p", "gait_cycle:=1.5", "-p", "start_delay:=2.0", "-p", "drives_enabled:=false",
+                                   "-p", "truth_subscribers:=1"],
                       env=env)
         assert _wait(lambda: sim.poll() is not None, 120.0), "sim_node did not finish"
         assert sim.finish() == 0, sim.lines[-10:]
