@@ -1,5 +1,6 @@
-"""Loopback TCP relay for a CAN bus across processes (no rclpy; ENV.md "CAN": no SocketCAN in this kernel, never
-udp_multicast). Each client is a python-can ``serial`` bus with ``channel='socket://127.0.0.1:PORT'`` (pyserial);
+"""Loopback TCP relay for a CAN bus across processes (no rclpy; ENV.md "CAN": no SocketCAN in this kernel, and
+never a multicast interface). Each client is a python-can ``serial`` bus with
+``channel='socket://127.0.0.1:PORT'`` (pyserial);
 the relay speaks python-can's serial framing (0xAA, timestamp u32, dlc, id u32 with EFF/RTR/ERR flags, data,
 0xBB), forwards every complete frame from one client to all other clients and to an optional local python-can
 bus (the emulated drive network), and frames from that bus to all clients: a shared CAN segment on 127.0.0.1.
@@ -249,12 +250,17 @@ class FastSocketSerialBus(can.BusABC):
             pass
 
 
+#: the buses the bridge opens: the exoskeleton's SocketCAN, the in-process virtual bus, the loopback relay
+BUS_INTERFACES: tuple[str, ...] = ("socketcan", "virtual", "serial", "serial_fast")
+
+
 def make_bus(interface: str, channel: str, bitrate: int, connect_timeout: float = 10.0) -> can.BusABC:
     """The bridge's bus: python-can ``socketcan`` (the exoskeleton), ``virtual`` (in-process), ``serial`` with
     ``socket://127.0.0.1:PORT`` (python-can's serial class to the relay) or ``serial_fast`` (same relay).
     A relay that is not listening yet (started in the same launch) is retried for ``connect_timeout`` s."""
-    if interface == "udp_multicast":
-        raise ValueError("udp_multicast is not allowed (it leaves the loopback interface)")
+    if interface not in BUS_INTERFACES:
+        raise ValueError(f"CAN interface '{interface}' is not supported: use one of {', '.join(BUS_INTERFACES)} "
+                         "(traffic must stay on the CAN bus or the loopback interface)")
     if interface in ("serial", "serial_fast") and channel.startswith("socket://"):
         deadline = time.monotonic() + connect_timeout
         while True:
@@ -272,4 +278,4 @@ def make_bus(interface: str, channel: str, bitrate: int, connect_timeout: float 
         return can.Bus(interface="serial", channel=channel, timeout=0.05)
     if interface == "socketcan":
         return can.Bus(interface="socketcan", channel=channel, bitrate=bitrate)
-    return can.Bus(interface=interface, channel=channel, bitrate=bitrate)
+    return can.Bus(interface="virtual", channel=channel, bitrate=bitrate)
