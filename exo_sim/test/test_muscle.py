@@ -1,17 +1,10 @@
 """Unit tests of the FES knee-muscle model (hybrid FES spec §7.2): recruitment, delay, activation, fatigue."""
 
 import math
-import sys
 
 import numpy as np
 import pytest
-
-# pytest's importlib mode registers this folder's parent as a namespace package "exo_sim" that hides the real one
-# (fix belongs in the root conftest.py: import the packages before collection); drop the stand-in.
-if getattr(sys.modules.get("exo_sim"), "__file__", None) is None:
-    sys.modules.pop("exo_sim", None)
-
-from exo_sim.core.muscle import ChannelParams, KneeMuscles, MuscleParams  # noqa: E402
+from exo_sim.core.muscle import ChannelParams, KneeMuscles, MuscleParams
 
 DT = 1e-3
 FULL = [0.0, 0.0, 0.0, 0.0]

@@ -1,14 +1,9 @@
 """Unit tests of the cable-pair actuation of the FES rig (hybrid FES spec §7.2 "Motor/cable model")."""
 
-import sys
 
 import numpy as np
 import pytest
-
-if getattr(sys.modules.get("exo_sim"), "__file__", None) is None:  # see test_muscle.py
-    sys.modules.pop("exo_sim", None)
-
-from exo_sim.core.cable import MOTOR_NAMES, CableDrives, CableParams  # noqa: E402
+from exo_sim.core.cable import MOTOR_NAMES, CableDrives, CableParams
 
 
 def test_motor_order_and_pull_only():
