@@ -93,3 +93,34 @@ def wrench_msg(stamp, force_xy, frame_id: str) -> WrenchStamped:
     msg.wrench.force.x = float(force_xy[0])
     msg.wrench.force.y = float(force_xy[1])
     return msg
+
+
+class LatestInput:
+    """The latest message of one input of a node: its stamp and value, or why it is unusable (stale or bad data
+    is reported by :meth:`get`, never returned as a value)."""
+
+    __slots__ = ("stamp", "value", "error")
+
+    def __init__(self) -> None:
+        self.stamp: float | None = None
+        self.value = None
+        self.error = ""
+
+    def set(self, stamp: float, parsed) -> None:
+        """Store a parser's result: the value, or the string saying why the message is unusable."""
+        self.stamp = stamp
+        if isinstance(parsed, str):
+            self.value, self.error = None, parsed
+        else:
+            self.value, self.error = parsed, ""
+
+    def get(self, what: str, t: float, timeout: float) -> tuple[object, str]:
+        """(value, "") when fresh relative to ``t`` within ``timeout`` s, else (None, why)."""
+        if self.stamp is None:
+            return None, f"no {what} received"
+        if self.error:
+            return None, self.error
+        age = t - self.stamp
+        if not math.isfinite(age) or abs(age) > timeout:
+            return None, f"{what} stale ({age * 1e3:.0f} ms vs joint_states)"
+        return self.value, ""

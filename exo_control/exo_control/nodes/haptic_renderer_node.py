@@ -17,6 +17,7 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare, run_node
 from exo_common.samples import SensorSample
+from exo_common.sensor_io import LatestInput
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -30,7 +31,6 @@ from exo_control.nodes.torque_cmd_io import (
     joint_state_arrays,
     stamp_seconds,
 )
-from exo_control.nodes.torque_cmd_node import _Latest
 from exo_msgs.msg import GaitState, InteractionTorque
 
 DESCRIPTIONS = {
@@ -64,7 +64,7 @@ class HapticRendererNode(Node):
         self.stale_timeout = declare(self, "stale_timeout", 0.05, "[s] gait_state older than this is stale",
                                      lo=1e-3, hi=10.0, read_only=True)
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0)
-        self._gait = _Latest()
+        self._gait = LatestInput()
         self.ticks = 0
         self.bad_ticks = 0
         self.last_reason = ""

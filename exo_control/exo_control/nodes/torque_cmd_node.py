@@ -20,7 +20,6 @@ on the next sample.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import deque
 from dataclasses import MISSING, fields
@@ -30,6 +29,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare
 from exo_common.samples import SensorSample
+from exo_common.sensor_io import LatestInput
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -96,34 +96,6 @@ def build_model(node: Node) -> Any:
         raise ParameterError(f"exo model: {exc}") from exc
 
 
-class _Latest:
-    """The latest message of one input: its stamp, its value, or why it is unusable."""
-
-    __slots__ = ("stamp", "value", "error")
-
-    def __init__(self) -> None:
-        self.stamp: float | None = None
-        self.value: Any = None
-        self.error: str = ""
-
-    def set(self, stamp: float, parsed: Any) -> None:
-        self.stamp = stamp
-        if isinstance(parsed, str):
-            self.value, self.error = None, parsed
-        else:
-            self.value, self.error = parsed, ""
-
-    def get(self, what: str, t: float, timeout: float) -> tuple[Any, str]:
-        if self.stamp is None:
-            return None, f"no {what} received"
-        if self.error:
-            return None, self.error
-        age = t - self.stamp
-        if not math.isfinite(age) or abs(age) > timeout:
-            return None, f"{what} stale ({age * 1e3:.0f} ms vs joint_states)"
-        return self.value, ""
-
-
 class ControllerNode(Node):
     """Shell around a controller core with ``reset()`` and ``update(sample, gait, tau_int, tau_int_desired)``.
 
@@ -144,7 +116,7 @@ class ControllerNode(Node):
                                    "transparency without a haptic_renderer_node)", read_only=True)
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0)
         self.core = self.make_core()
-        self._imu, self._gait, self._tau, self._des = _Latest(), _Latest(), _Latest(), _Latest()
+        self._imu, self._gait, self._tau, self._des = LatestInput(), LatestInput(), LatestInput(), LatestInput()
         self.ticks = 0
         self.bad_ticks = 0
         self.status_counts: dict[str, int] = {}

@@ -20,13 +20,13 @@ stale.
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any
 
 import numpy as np
 from exo_common.node_util import SENSOR_QOS, ParameterError, declare, run_node
 from exo_common.samples import SensorSample
+from exo_common.sensor_io import LatestInput
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
@@ -47,34 +47,6 @@ from exo_estimation.nodes.msg_io import (
 from exo_msgs.msg import GaitState, InteractionTorque
 
 NODE_NAME = "estimator_node"
-
-
-class _Latest:
-    """The latest message of one input: its stamp and value, or why it is unusable."""
-
-    __slots__ = ("stamp", "value", "error")
-
-    def __init__(self) -> None:
-        self.stamp: float | None = None
-        self.value: Any = None
-        self.error = ""
-
-    def set(self, stamp: float, parsed: Any) -> None:
-        self.stamp = stamp
-        if isinstance(parsed, str):
-            self.value, self.error = None, parsed
-        else:
-            self.value, self.error = parsed, ""
-
-    def get(self, what: str, t: float, timeout: float) -> tuple[Any, str]:
-        if self.stamp is None:
-            return None, f"no {what} received"
-        if self.error:
-            return None, self.error
-        age = t - self.stamp
-        if not math.isfinite(age) or abs(age) > timeout:
-            return None, f"{what} stale ({age * 1e3:.0f} ms vs joint_states)"
-        return self.value, ""
 
 
 def declare_model(node: Node) -> ExoModel:
@@ -126,7 +98,7 @@ class EstimatorNode(Node):
         self.core = InteractionTorqueEstimator(self.model, self.params)
         self.health = Health(self, NODE_NAME, period)
         self.health.extra["mode"] = "simplified" if self.params.use_simplified else "whole_body"
-        self._imu, self._gait, self._left, self._right = _Latest(), _Latest(), _Latest(), _Latest()
+        self._imu, self._gait, self._left, self._right = LatestInput(), LatestInput(), LatestInput(), LatestInput()
         self._last_js = time.monotonic()
         self._got_js = False
         self.pub = self.create_publisher(InteractionTorque, "interaction_torque", SENSOR_QOS)
