@@ -164,6 +164,22 @@ def test_same_seed_gives_identical_runs_and_other_seeds_differ():
     assert not np.array_equal(a.tau_joint, c.tau_joint)
 
 
+def test_fast_path_follows_the_general_contact_solver():
+    """The default plant steps through a fast path (one KKT solve per substep while the contacts stick); the general
+    active-set solver must give the same walk, touch-downs and toe-offs included."""
+    logs = []
+    for fast in (True, False):
+        sim = ExoSim(SimConfig(seed=2))
+        assert sim.fast
+        sim.fast = fast
+        logs.append((run_trial(sim, JointPD(20.0, 1.0), 4.0, progress=False), list(sim.heel_strikes)))
+    (a, hs_a), (b, hs_b) = logs
+    assert hs_a == hs_b and sum(hs_a) >= 2
+    assert np.abs(a.truth["q"] - b.truth["q"]).max() < 1e-9
+    assert np.abs(a.truth["grf_left"] - b.truth["grf_left"]).max() < 1e-3 * 700.0
+    assert np.array_equal(a.truth["left_contact"], b.truth["left_contact"])
+
+
 def test_torque_limit_and_one_cycle_delay():
     sim = ExoSim(SimConfig(gait="stand"))
     sim.reset()

@@ -62,6 +62,7 @@ EVENT_LEFT_HEEL_STRIKE = 1
 EVENT_LEFT_TOE_OFF = 2
 EVENT_RIGHT_HEEL_STRIKE = 4
 EVENT_RIGHT_TOE_OFF = 8
+_TOUCHDOWN_MARGIN = 1e-3   # [m] see _substeps_fast
 _HS = (EVENT_LEFT_HEEL_STRIKE, EVENT_RIGHT_HEEL_STRIKE)
 _TO = (EVENT_LEFT_TOE_OFF, EVENT_RIGHT_TOE_OFF)
 
@@ -268,6 +269,7 @@ class ExoSim:
         on the swinging subtree alone). The learnt feedforward (``_learn``) takes the residual (friction, model
         error, the plant's contact compliance)."""
         self._ff_model = None
+        self._ref_stack = None
         c = self.config
         if c.human_feedforward == "none" or not self.gait.walking or not c.contact_enabled or c.suspended:
             return      # the model feedforward plans with the stance feet on the belt
@@ -301,6 +303,7 @@ class ExoSim:
             model.armature = saved
         tab *= self.learn_mask      # passive_leg: no human torque at the knees
         self._ff_model = tab
+        self._ref_stack = self.gait.stack(tab)     # reference and model feedforward in one interpolation per tick
 
     def _setup_muscles(self) -> None:
         self.muscles = None
@@ -407,10 +410,11 @@ class ExoSim:
             self.stim_prev = stim
         muscle = self._muscle_step(self.stim_prev)
         # reference and learnt feedforward once per tick (the reference is extrapolated linearly in the substeps)
-        self.gait.sample_into(self.t, self._qr, self._vr)
         ff = self._feedforward()
         if self.landing_load > 0.0 and (self.active[0] or self.active[1]):
-            ff = ff + self._loading_response()
+            load = self._loading_response()
+            if load is not None:
+                ff = ff + load
         n = self.substeps
         h = self.h
         acc_h = np.zeros(5)
@@ -492,36 +496,32 @@ class ExoSim:
         return c0 * th + self.c1 * vel, c0 * (1.0 - th * th) / self.vs + self.c1
 
     def _feedforward(self) -> np.ndarray:
-        """The human's feedforward τ_ff at the current phase: the model-based part (``_setup_model_feedforward``)
-        plus the learnt phase-indexed part (see ``_learn``)."""
-        ph = self.gait.phase(self.t)
-        ff = self._zero5
-        if self._ff_model is not None:
-            tab = self._ff_model
-            n = tab.shape[0]
-            u = ph * n
-            i = int(u) % n
-            w = u - int(u)
-            ff = tab[i] + w * (tab[(i + 1) % n] - tab[i])
+        """The reference (q_r, v_r, written to ``_qr``/``_vr``) and the human's feedforward τ_ff at the current
+        phase: the model-based part (``_setup_model_feedforward``) plus the learnt phase-indexed part (``_learn``)."""
+        if self._ref_stack is not None:
+            ff = self.gait.sample_stacked(self.t, self._ref_stack, self._qr, self._vr)
+        else:
+            self.gait.sample_into(self.t, self._qr, self._vr)
+            ff = self._zero5
         if self.learn_rate <= 0.0:
             return ff
-        u = ph * self.learn_bins
+        u = self.gait.phase(self.t) * self.learn_bins
         b = int(u) % self.learn_bins
         w = u - int(u)
         tab = self.ff_table
         return ff + tab[b] + w * (tab[(b + 1) % self.learn_bins] - tab[b])
 
-    def _loading_response(self) -> np.ndarray:
+    def _loading_response(self) -> np.ndarray | None:
         """The person's loading response (``human_landing_load``): a leading foot that has touched down, in its late
         swing or first double stance, is stance for the person, who presses it onto the belt with a downward force
         P = max(0, P_landing − share W) (share: the planned load share (8) it already carries through the
         feedforward), as the human torque −J_yᵀ P on [θ0, hip, knee] (J_y: the ankle's vertical Jacobian row at
         the last substep). Without it a foot that meets the compliant belt a few ms before the planned heel strike
-        carries no load, rebounds by < 0.5 mm and lands again ~0.1 s later (contact chatter)."""
+        carries no load, rebounds by < 0.5 mm and lands again ~0.1 s later (contact chatter). None: no load now."""
         ph = self.gait.phase(self.t)
         beta = self.beta
         width = beta - 0.5
-        out = np.zeros(5)
+        out = None
         for leg, offset in ((0, 0.0), (1, 0.5)):
             if not self.active[leg]:
                 continue
@@ -535,7 +535,8 @@ class ExoSim:
                 continue
             load = self.landing_load - share * self.weight
             if load > 0.0:
-                out -= load * self._Jall[2 * leg + 1, 2:]
+                push = load * self._Jall[2 * leg + 1, 2:]
+                out = -push if out is None else out - push
         return out
 
     def _learn(self, fb: np.ndarray) -> None:
@@ -581,102 +582,120 @@ class ExoSim:
         are folded into per-tick vectors, and while every active contact sticks, the implicit contact step is
         one pinocchio KKT solve (forwardDynamics: M̃ a + nle = f + Jᵀ λ, J a = −γ − R λ, with a = (v⁺ − v)/h,
         γ = (J v − b)/h and R the contact compliance). Any slip, release or touch-down is resolved by the
-        general active-set solver. Returns the tick sums of (human feedback torque, friction, link torque)."""
+        general active-set solver (``_contacts``). Scalars are plain Python floats here (numpy scalar indexing
+        costs more than the arithmetic). Returns the tick sums of (human feedback torque, friction, link torque)."""
         model, data, h, n = self.model, self.data, self.h, self.substeps
         Kh7 = self.Kh7
         hum0 = Kh7 * self._qr + self.Bh7 * self._vr    # human PD at the tick start, + feedforward
         hum0[2:] += ff
-        F0 = hum0.copy()
-        F0[3:] += tau_m
+        Fk = hum0.copy()
+        Fk[3:] += tau_m
         hF1 = (h * Kh7) * self._vr                     # reference advance per substep
         D7 = self.D7                                   # human B + implicit h K + viscous friction, folded
-        c0 = self.c07
-        hc0 = self.hc07
-        armc = self.arm_c
-        Jall = self._Jall
-        frames = self.plant.ankle_frames
+        c0, hc0, armc, inv_vs = self.c07, self.hc07, self.arm_c, self.inv_vs
+        friction = self.has_friction
+        fl, fr = self.plant.ankle_frames
+        oMf = data.oMf
+        jac, lwa, fdyn = pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, pin.forwardDynamics
+        kin, frames_upd = pin.computeJointJacobians, pin.updateFramePlacements
+        active, slip, mu = self.active, self.slip, self.mu
+        cg = -self.k_contact * self.c_gain
+        inv_h = 1.0 / h
+        compliance = self.c_compliance
+        grf = [0.0, 0.0, 0.0, 0.0]                     # impulse sums [lx, ly, rx, ry] of the KKT steps
         q_sum = np.zeros(7)
         v_sum = np.zeros(7)
         th_sum = np.zeros(7)
         pk_sum = np.zeros(7) if self.passive else None
         v0 = self.v
+        q, v = self.q, self.v
+        Jl = Jr = None
         for k in range(n):
-            q, v = self.q, self.v
-            pin.computeJointJacobians(model, data, q)
-            pin.updateFramePlacements(model, data)
-            Jall[0:2] = pin.getFrameJacobian(model, data, frames[0], pin.LOCAL_WORLD_ALIGNED)[:2]
-            Jall[2:4] = pin.getFrameJacobian(model, data, frames[1], pin.LOCAL_WORLD_ALIGNED)[:2]
+            kin(model, data, q)
+            frames_upd(model, data)
+            Jl = jac(model, data, fl, lwa)[:2]
+            Jr = jac(model, data, fr, lwa)[:2]
             # f = human PD + ff − friction − h K v (implicit part) + motor, as generalized forces (7)
-            f = (F0 + k * hF1 if k else F0) - Kh7 * q - D7 * v
+            if k:
+                Fk += hF1
+            f = Fk - Kh7 * q - D7 * v
             if pk_sum is not None:
                 pk = np.zeros(7)
                 self._passive_knees(q, v, muscle, pk[2:])
                 f += pk
                 pk_sum += pk
-            if self.has_friction:
-                th = np.tanh(v * self.inv_vs)
+            if friction:
+                th = np.tanh(v * inv_vs)
                 f -= c0 * th
                 th_sum += th
                 model.armature = armc - hc0 * (th * th)
-            a = self._fast_contacts(q, v, f, acc_grf)
-            if a is None:   # general path for this substep
+            # --- contact: the KKT step while every active contact sticks --------------------------------------
+            a = None
+            if not (slip[0] or slip[1]):
+                px0, py0, _ = oMf[fl].translation.tolist()
+                px1, py1, _ = oMf[fr].translation.tolist()
+                la, ra = active[0], active[1]
+                # touch-down: the general solver's test p_y + h J_y v_free <= 0, with v_free = v + h a_free, made
+                # only for a swing ankle near the belt (h² J_y a_free is far below the margin)
+                near = [(py0, Jl)] if not la and py0 + h * float(Jl[1] @ v) <= _TOUCHDOWN_MARGIN else []
+                if not ra and py1 + h * float(Jr[1] @ v) <= _TOUCHDOWN_MARGIN:
+                    near.append((py1, Jr))
+                touchdown = False
+                if near:
+                    v_free = v + h * pin.aba(model, data, q, v, f)
+                    touchdown = any(py + h * float(Jc[1] @ v_free) <= 0.0 for py, Jc in near)
+                if not touchdown:
+                    if la and ra:
+                        a0, a1 = self.anchor.tolist()
+                        J = np.concatenate((Jl, Jr))
+                        b = (cg * (px0 - a0), cg * py0, cg * (px1 - a1), cg * py1)
+                    elif la:
+                        J = Jl
+                        b = (cg * (px0 - float(self.anchor[0])), cg * py0)
+                    elif ra:
+                        J = Jr
+                        b = (cg * (px1 - float(self.anchor[1])), cg * py1)
+                    else:
+                        J = None
+                    if J is None:       # flight, no touch-down in this substep
+                        a = pin.aba(model, data, q, v, f)
+                    else:
+                        a = fdyn(model, data, q, v, f, J, (J @ v - b) * inv_h, compliance)
+                        lam = data.lambda_c.tolist()
+                        for r in range(0, len(lam), 2):
+                            lt, ln = lam[r], lam[r + 1]
+                            if ln < 0.0 or abs(lt) > mu * ln:
+                                a = None        # slip or release: the general solver decides
+                                break
+                        if a is not None:
+                            r = 0
+                            for i in (0, 1):
+                                if active[i]:
+                                    grf[2 * i] += lam[r] * h
+                                    grf[2 * i + 1] += lam[r + 1] * h
+                                    r += 2
+            if a is None:   # touch-down, slip or release: the general path for this substep
+                self._Jall[0:2] = Jl
+                self._Jall[2:4] = Jr
                 v_free = v + h * pin.aba(model, data, q, v, f)
-                a = (self._contacts(q, v_free, pin.computeMinverse(model, data, q), acc_grf) - v) / h
+                a = (self._contacts(q, v_free, pin.computeMinverse(model, data, q), acc_grf) - v) * inv_h
             q_sum += q
             v_sum += v
-            self.v = v + h * a
-            self.q = q + h * self.v
+            v = v + h * a
+            q = q + h * v
+        self.q, self.v = q, v
+        self._Jall[0:2] = Jl        # the last substep's ankle Jacobians (``_loading_response`` reads them)
+        self._Jall[2:4] = Jr
+        acc_grf += np.array(grf).reshape(2, 2)
         # tick sums from the substep sums: the human torque, friction (11), and the gauge τ_m − τ_f − G q̈
         hum_sum = n * hum0 + (0.5 * n * (n - 1)) * hF1 - Kh7 * q_sum - self.Bh7 * v_sum
         if pk_sum is not None:
             hum_sum += pk_sum
         acc_h += hum_sum[2:]
         tau_f_sum = (c0 * th_sum + self.c17 * v_sum)[3:]
-        link_acc = n * tau_m - tau_f_sum - (self.G / h) * (self.v[3:] - v0[3:])
+        link_acc = n * tau_m - tau_f_sum - (self.G / h) * (v[3:] - v0[3:])
         fb_sum = (acc_h - n * ff) * self.learn_mask
         return fb_sum, tau_f_sum, link_acc
-
-    def _fast_contacts(self, q: np.ndarray, v: np.ndarray, f: np.ndarray, acc_grf: np.ndarray):
-        """KKT step while all active contacts stick; None when the general solver must decide. Scalars are plain
-        Python floats here (numpy scalar indexing costs more than the arithmetic)."""
-        if self.slip[0] or self.slip[1]:
-            return None
-        model, data, h = self.model, self.data, self.h
-        oMf, frames, Jall, active = data.oMf, self.plant.ankle_frames, self._Jall, self.active
-        px0, py0, _ = oMf[frames[0]].translation.tolist()
-        px1, py1, _ = oMf[frames[1]].translation.tolist()
-        if not active[0] and py0 + h * float(Jall[1] @ v) <= 0.0:
-            return None  # a touch-down: let the general solver activate it
-        if not active[1] and py1 + h * float(Jall[3] @ v) <= 0.0:
-            return None
-        if not (active[0] or active[1]):
-            return pin.aba(model, data, q, v, f)
-        cg = -self.k_contact * self.c_gain
-        a0, a1 = self.anchor.tolist()
-        if active[0] and active[1]:
-            J = Jall
-            b = (cg * (px0 - a0), cg * py0, cg * (px1 - a1), cg * py1)
-        elif active[0]:
-            J = Jall[0:2]
-            b = (cg * (px0 - a0), cg * py0)
-        else:
-            J = Jall[2:4]
-            b = (cg * (px1 - a1), cg * py1)
-        gamma = (J @ v - np.array(b)) * (1.0 / h)
-        a = pin.forwardDynamics(model, data, q, v, f, J, gamma, self.c_compliance)
-        lam = data.lambda_c.tolist()
-        mu = self.mu
-        for r in range(0, len(lam), 2):
-            lt, ln = lam[r], lam[r + 1]
-            if ln < 0.0 or abs(lt) > mu * ln:
-                return None
-        r = 0
-        for i in (0, 1):
-            if active[i]:
-                acc_grf[i, 0] += lam[r] * h
-                acc_grf[i, 1] += lam[r + 1] * h
-                r += 2
-        return a
 
     def _substep(self, tau_m: np.ndarray, muscle: np.ndarray, ff: np.ndarray, tk: float, acc_grf: np.ndarray):
         model, data, h = self.model, self.data, self.h

@@ -55,7 +55,7 @@ class SensorModel:
     def _quantize(self, x: np.ndarray, which: int) -> np.ndarray:
         res, inv, all_pos = self._quant[which]
         if all_pos:
-            return np.round(x * inv) * res
+            return np.rint(x * inv) * res    # rint: the ufunc behind np.round, without its wrapper
         return quantize(x, res)
 
     def measure(self, t: float, q7: np.ndarray, v7: np.ndarray, tau_link: np.ndarray, grf_l: np.ndarray,
