@@ -10,6 +10,10 @@
 #   command alone drives the lockstep. The sim exits after `duration` simulated seconds and stops the graph.
 # - admittance_node on the hips only (its JointTorqueCommand names left_hip and right_hip), on simulated time so its
 #   stale-input watchdog measures simulated, not wall, time (a loaded machine would otherwise trip it).
+# - gait_state_node (exo_estimation, config/params/gait_state.yaml) classifies the sim's foot forces; with
+#   gating:=swing (the default here) the admittance node passes each hip's torque only in that leg's swing and ramps
+#   it to zero in stance (gate_ramp_time 0.1 s), and gives zero torque on a stale or FLIGHT gait state. gating:=none
+#   runs the law over the whole cycle (the ungated comparison of docs/admittance_walk.md).
 # - knees: NO command, i.e. zero motor torque (no-drive knees: rotor inertia and friction remain). The last hop keeps
 #   the latest command per joint and arms its per-joint watchdog at a joint's first command, so the never-commanded
 #   knees stay at zero torque without a fault. Zero rather than WECC transparency on the knees: the only
@@ -30,6 +34,8 @@ launch:
   - arg: {name: duration, default: "25.0", description: "simulated trial time [s]; the sim then stops the graph"}
   - arg: {name: seed, default: "1", description: "simulator seed (the same seed as a batch trial)"}
   - arg: {name: torque_limit, default: "40.0", description: "per-hip clip of the admittance law [N m]"}
+  - arg: {name: gating, default: "swing", description: "admittance phase gating: swing (only in each leg's swing) or none"}
+  - arg: {name: gate_ramp_time, default: "0.1", description: "[s] gate ramp at toe-off / heel strike (gating swing)"}
   - arg: {name: start_delay, default: "2.0", description: "[s wall] sim holds at t = 0 so the recorder discovers it"}
   - node:
       pkg: exo_sim
@@ -47,6 +53,13 @@ launch:
         - {name: seed, value: "$(var seed)"}
         - {name: start_delay, value: "$(var start_delay)"}
   - node:
+      pkg: exo_estimation
+      exec: gait_state_node
+      name: gait_state_node
+      param:
+        - {from: "$(find-pkg-share exo_config)/params/gait_state.yaml"}
+        - {name: use_sim_time, value: true}
+  - node:
       pkg: exo_control
       exec: admittance_node
       name: admittance_node
@@ -60,6 +73,8 @@ launch:
         - {name: rate, value: "$(var rate)"}
         - {name: torque_limit, value: "$(var torque_limit)"}
         - {name: enabled, value: "$(var enabled)"}
+        - {name: gating, value: "$(var gating)"}
+        - {name: gate_ramp_time, value: "$(var gate_ramp_time)"}
         - {name: use_sim_time, value: true}
   - node:
       pkg: exo_tools
@@ -69,4 +84,4 @@ launch:
         - {from: "$(find-pkg-share exo_tools)/params/record.yaml"}
         - {name: output, value: "$(var bag)"}
         - {name: topics, value: ["joint_states", "joint_torque_cmd", "sim/ground_truth", "safety_state",
-                                 "diagnostics"]}
+                                 "gait_state", "diagnostics"]}

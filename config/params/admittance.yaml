@@ -16,6 +16,12 @@ admittance_node:
     velocity_source: measured    # measured | difference
     prewarp: true
     theta_offset: [0.0, 0.0]     # [rad] hip angle at the model's hanging-leg equilibrium (left, right)
+    gating: none                 # none: the law over the whole gait cycle (the paper's 1-DOF setting, no gait state
+                                 #   needed) | swing: each hip only in its leg's swing, from gait_state (walking:
+                                 #   admittance_walk.launch.yaml sets swing, see docs/admittance_walk.md)
+    gate_ramp_time: 0.1          # [s] swing gating: gate ramp 0 <-> 1 at toe-off / heel strike (0.05 s gave double
+                                 #   touch-downs in the walking simulator, 0.1 s one per cycle)
+    gait_stale_time: 0.05        # [s] swing gating: gait_state this much older than the joint sample: zero torque
     enabled: false               # the controlled exo is unstable unless strapped to a leg: enable explicitly
     diagnostics_period: 1.0
     watchdog_period: 0.01

@@ -10,7 +10,10 @@ direct-form-II-transposed biquad started at rest.
 
 :class:`AdmittanceShapingController` is the law of one hip; :class:`HipAdmittanceRuntime` runs both hips
 independently with the safety logic the node needs (enable flag with a torque ramp, stale / bad input → zero torque
-and reset, |θ̇_e| watchdog, torque clip with a saturation flag). :func:`sampled_closed_loop` builds the discrete
+and reset, |θ̇_e| watchdog, torque clip with a saturation flag) and an optional per-leg phase gate (``gating="swing"``:
+the law's torque is passed in the leg's swing and ramped to zero in its stance, from the gait-state machine's
+per-leg stance flags, :class:`LegPhase`; zero torque on a stale, missing or FLIGHT gait state).
+:func:`sampled_closed_loop` builds the discrete
 closed loop (ZOH plant + the same controller + an optional computation delay) for stability and frequency checks.
 """
 
@@ -26,6 +29,7 @@ from scipy.signal import cont2discrete
 from .admittance_model import SQRT2, AdmittanceGains, CoupledModel, LegExoParams
 
 VELOCITY_SOURCES = ("measured", "difference")
+GATING_MODES = ("none", "swing")
 
 
 def acceleration_filter(omega_l0: float, rate: float, prewarp: bool = True) -> tuple[np.ndarray, np.ndarray]:
@@ -116,10 +120,31 @@ class RuntimeConfig:
     velocity_source: str = "measured"
     prewarp: bool = True
     theta_offset: tuple[float, float] = (0.0, 0.0)   # [rad] hip angle at the hanging-leg equilibrium (L, R)
+    gating: str = "none"                 # "none": the law on the whole cycle; "swing": only in the leg's swing
+    gate_ramp_time: float = 0.1          # [s] per-leg gate ramp 0 ↔ 1 at toe-off / heel strike (gating "swing")
+    gait_stale_time: float = 0.05        # [s] gait state older than this (vs the joint sample): zero torque
 
     def __post_init__(self) -> None:
         if self.rate <= 0.0 or self.ramp_time < 0.0 or self.stale_samples < 1.0 or self.velocity_limit <= 0.0:
             raise ValueError(f"invalid runtime config {self}")
+        if self.gating not in GATING_MODES:
+            raise ValueError(f"gating {self.gating!r}: must be one of {', '.join(GATING_MODES)}")
+        if not (self.gate_ramp_time >= 0.0 and self.gait_stale_time > 0.0):
+            raise ValueError(f"gate_ramp_time = {self.gate_ramp_time} must be >= 0 and gait_stale_time = "
+                             f"{self.gait_stale_time} > 0")
+
+
+@dataclass(frozen=True, slots=True)
+class LegPhase:
+    """Per-leg stance/swing of the gait-state machine (exo_msgs/GaitState) at time ``t`` [s]."""
+
+    t: float
+    left_stance: bool
+    right_stance: bool
+    flight: bool = False          # GaitState.FLIGHT: no foot on the ground, a fault for the controllers
+
+    def swing(self) -> tuple[bool, bool]:
+        return (not self.left_stance, not self.right_stance)
 
 
 @dataclass(frozen=True, slots=True)
@@ -132,6 +157,7 @@ class RuntimeOutput:
     ramp: float                 # 0..1
     state: str                  # "disabled" | "ramping_up" | "active" | "ramping_down" | "tripped"
     reasons: tuple[str, ...] = field(default=())
+    gate: tuple[float, float] = (1.0, 1.0)   # per-leg phase gate 0..1 (1 without gating)
 
 
 class HipAdmittanceRuntime:
@@ -140,6 +166,11 @@ class HipAdmittanceRuntime:
     Call :meth:`step` with every new sample (time ``t`` in seconds, hip angles and velocities, order LH, RH) and
     :meth:`check_stale` from a watchdog timer. The controllers run (filters warm) whenever input is good, also
     while disabled, so enabling does not start from a transient; the output torque is the law's times the ramp.
+
+    With ``config.gating == "swing"`` pass the latest gait state as ``phase`` (:class:`LegPhase`): each leg's torque
+    is further scaled by its gate, which ramps to 1 over ``gate_ramp_time`` while the leg swings and to 0 while it
+    stands. The filters keep running through stance, so the swing starts without a filter transient. A missing,
+    stale (older than ``gait_stale_time``) or FLIGHT gait state sets both gates to 0 at once (zero torque).
     """
 
     def __init__(self, gains: AdmittanceGains | tuple[AdmittanceGains, AdmittanceGains],
@@ -153,6 +184,7 @@ class HipAdmittanceRuntime:
         self.tripped_reason = ""
         self._t_last: float | None = None
         self._stale = True
+        self.gate = [0.0, 0.0] if cfg.gating != "none" else [1.0, 1.0]
 
     def set_enabled(self, enabled: bool) -> str:
         """Request enable/disable; the torque ramps. Enabling clears a trip. Returns a short status text."""
@@ -175,7 +207,8 @@ class HipAdmittanceRuntime:
             h.reset()
 
     def _zero(self, reasons: tuple[str, ...], state: str) -> RuntimeOutput:
-        return RuntimeOutput(np.zeros(2), np.zeros(2), (False, False), self.ramp, state, reasons)
+        return RuntimeOutput(np.zeros(2), np.zeros(2), (False, False), self.ramp, state, reasons,
+                             (self.gate[0], self.gate[1]))
 
     def check_stale(self, t: float) -> RuntimeOutput | None:
         """From a watchdog: returns a zero output (and resets) when no sample came for stale_samples periods."""
@@ -189,6 +222,8 @@ class HipAdmittanceRuntime:
     def _go_stale(self) -> None:
         self._stale = True
         self.ramp = 0.0          # restart the ramp from zero when input returns
+        if self.config.gating != "none":
+            self.gate = [0.0, 0.0]
         for h in self.hips:
             h.reset()
 
@@ -199,7 +234,27 @@ class HipAdmittanceRuntime:
             return "active" if self.ramp >= 1.0 else "ramping_up"
         return "disabled" if self.ramp <= 0.0 else "ramping_down"
 
-    def step(self, t: float, theta, omega) -> RuntimeOutput:
+    def _update_gate(self, t: float, dt: float, phase: LegPhase | None) -> str:
+        """Per-leg gate for gating "swing"; returns a reason when the gait state forces zero torque."""
+        why = ""
+        if phase is None:
+            why = "no gait state"
+        elif not (math.isfinite(phase.t) and abs(t - phase.t) <= self.config.gait_stale_time):
+            why = f"gait state stale ({(t - phase.t) * 1e3:.0f} ms old)"
+        elif phase.flight:
+            why = "gait state FLIGHT"
+        if why:
+            self.gate = [0.0, 0.0]
+            return why + ": zero hip torque"
+        rt = self.config.gate_ramp_time
+        step = 1.0 if rt <= 0.0 else min(dt, 2.0 / self.config.rate) / rt
+        for i, swing in enumerate(phase.swing()):
+            self.gate[i] = min(1.0, self.gate[i] + step) if swing else max(0.0, self.gate[i] - step)
+        return ""
+
+    def step(self, t: float, theta, omega, phase: LegPhase | None = None) -> RuntimeOutput:
+        """One sample (time ``t`` [s], hip angles and velocities L, R); ``phase`` = the latest gait state (used
+        with gating "swing" only)."""
         cfg = self.config
         th = np.asarray(theta, dtype=float).reshape(-1)
         om = np.asarray(omega, dtype=float).reshape(-1)
@@ -231,9 +286,15 @@ class HipAdmittanceRuntime:
         self.ramp = min(1.0, self.ramp + step) if self.enabled else max(0.0, self.ramp - step)
         if self.tripped_reason:
             reasons.append(self.tripped_reason)
-        tau = raw * self.ramp
-        sat = (bool(self.hips[0].saturated and self.ramp > 0.0), bool(self.hips[1].saturated and self.ramp > 0.0))
-        return RuntimeOutput(tau, unclipped, sat, self.ramp, self._state_name(), tuple(reasons))
+        if cfg.gating != "none":
+            why = self._update_gate(t, dt, phase)
+            if why:
+                reasons.append(why)
+        gate = np.array(self.gate)
+        tau = raw * self.ramp * gate
+        sat = tuple(bool(self.hips[i].saturated and self.ramp * gate[i] > 0.0) for i in range(2))
+        return RuntimeOutput(tau, unclipped, sat, self.ramp, self._state_name(), tuple(reasons),
+                             (float(gate[0]), float(gate[1])))
 
 
 # --- sampled-data analysis -------------------------------------------------------------------------------------

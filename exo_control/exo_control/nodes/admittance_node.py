@@ -14,6 +14,13 @@ Zero torque (and filters reset) on stale input (no sample for ``stale_samples`` 
 joints) and on the |θ̇| watchdog (which also disables). Torque clipped to ``torque_limit`` per hip; saturation is
 counted in ``diagnostics``.
 
+Phase gating (parameter ``gating``): ``none`` runs the law over the whole gait cycle (the paper's 1-DOF setting);
+``swing`` passes each hip's torque only while its leg swings, from the per-leg stance flags of ``gait_state``
+(exo_msgs/GaitState of gait_state_node, SENSOR_QOS), ramping the leg's gate 0 ↔ 1 over ``gate_ramp_time`` at toe-off
+and heel strike. With ``swing``, a missing, stale (stamp more than ``gait_stale_time`` from the joint sample's),
+malformed or FLIGHT gait state gives zero hip torque at once. In the walking simulator the ungated law raises the
+person's hip effort over the cycle (it pushes on the stance leg) and ``swing`` lowers it: docs/admittance_walk.md.
+
 Timing: the control tick is the joint_states callback (event-driven); the discrete law assumes the samples come
 at ``rate`` Hz (a sample gap resets it) and the command carries the sample's stamp.
 """
@@ -34,8 +41,10 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
 from exo_control.core.admittance_controller import (
+    GATING_MODES,
     VELOCITY_SOURCES,
     HipAdmittanceRuntime,
+    LegPhase,
     RuntimeConfig,
     RuntimeOutput,
 )
@@ -49,10 +58,26 @@ from exo_control.nodes.torque_cmd_io import (
     joint_state_arrays,
     stamp_seconds,
 )
-from exo_msgs.msg import JointTorqueCommand
+from exo_msgs.msg import GaitState, JointTorqueCommand
 
 HIP_NAMES = (JOINT_NAMES[0], JOINT_NAMES[2])   # left_hip, right_hip
 SOURCE = "admittance"
+
+
+def leg_phase_from_msg(msg: GaitState) -> LegPhase | str:
+    """LegPhase of a GaitState message, or the reason it is unusable (unknown state, flags that contradict it)."""
+    state = int(msg.state)
+    if state not in (GaitState.FLIGHT, GaitState.LEFT_STANCE, GaitState.RIGHT_STANCE, GaitState.DOUBLE_STANCE):
+        return f"gait_state: unknown state {state}"
+    left = state in (GaitState.LEFT_STANCE, GaitState.DOUBLE_STANCE)
+    right = state in (GaitState.RIGHT_STANCE, GaitState.DOUBLE_STANCE)
+    if state != GaitState.FLIGHT and (bool(msg.left_stance) != left or bool(msg.right_stance) != right):
+        return (f"gait_state: stance flags (left {msg.left_stance}, right {msg.right_stance}) contradict state "
+                f"{state}")
+    t = stamp_seconds(msg.header.stamp)
+    if not (np.isfinite(t) and t > 0.0):
+        return "gait_state: unstamped"
+    return LegPhase(t, left, right, state == GaitState.FLIGHT)
 
 
 def hip_command_msg(torque: np.ndarray, stamp) -> JointTorqueCommand:
@@ -91,6 +116,14 @@ class AdmittanceNode(Node):
         prewarp = declare(self, "prewarp", True, "Tustin pre-warped at omega_l0 (spec §7)", read_only=True)
         offset = declare(self, "theta_offset", [0.0, 0.0],
                          "[rad] hip angle (left, right) at the hanging-leg equilibrium of the model", read_only=True)
+        gating = declare(self, "gating", "none",
+                         "none: the law over the whole cycle; swing: only in each leg's swing (from gait_state), "
+                         "ramped to zero in stance", read_only=True, choices=GATING_MODES)
+        gate_ramp = declare(self, "gate_ramp_time", 0.1, "[s] gating swing: gate ramp 0 <-> 1 at toe-off / heel strike",
+                            lo=0.0, hi=2.0, read_only=True)
+        gait_stale = declare(self, "gait_stale_time", 0.05,
+                             "[s] gating swing: gait_state older than this vs the joint sample -> zero torque",
+                             lo=0.001, hi=1.0, read_only=True)
         enabled = declare(self, "enabled", False, "assistance on (torque ramps); ONLY when strapped to a leg")
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0)
         wd = declare(self, "watchdog_period", 0.01, "[s] period of the stale-input check", lo=1e-3, hi=1.0,
@@ -110,7 +143,9 @@ class AdmittanceNode(Node):
         try:
             self.cfg = RuntimeConfig(rate=float(rate), torque_limit=float(torque_limit), ramp_time=float(ramp_time),
                                      stale_samples=float(stale), velocity_limit=float(vlim), velocity_source=vsrc,
-                                     prewarp=bool(prewarp), theta_offset=(float(offset[0]), float(offset[1])))
+                                     prewarp=bool(prewarp), theta_offset=(float(offset[0]), float(offset[1])),
+                                     gating=str(gating), gate_ramp_time=float(gate_ramp),
+                                     gait_stale_time=float(gait_stale))
             self.runtime = HipAdmittanceRuntime(gains, self.cfg)
         except ValueError as exc:
             raise ParameterError(str(exc)) from exc
@@ -124,18 +159,25 @@ class AdmittanceNode(Node):
         self.last_out: RuntimeOutput | None = None
         self._last_arrival: float | None = None   # node clock [s] of the last joint_states
         self._last_stamp: float | None = None
+        self._phase: LegPhase | None = None     # latest usable gait state (gating swing)
+        self.gait_msgs = 0
+        self.bad_gait_msgs = 0
         self._compute = deque(maxlen=2000)
         self.pub = self.create_publisher(JointTorqueCommand, "joint_torque_cmd", COMMAND_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_subscription(JointState, "joint_states", self._on_joint_states, SENSOR_QOS)
+        if self.cfg.gating != "none":
+            self.create_subscription(GaitState, "gait_state", self._on_gait_state, SENSOR_QOS)
         self.create_subscription(Bool, "~/enable", self._on_enable, 10)
         self.create_subscription(Bool, "estop", self._on_estop, 10)
         self.add_on_set_parameters_callback(self._on_params)
         self.create_timer(float(wd), self._watchdog)
         self.create_timer(float(period), self._publish_diagnostics)
+        gate_text = f" (gate ramp {gate_ramp:g} s, gait_state stale after {gait_stale:g} s)" if gating != "none" else ""
         self.get_logger().info(
             f"admittance controller ready at {rate:g} Hz: K_theta {gains.K_theta:.4g}, K_omega {gains.K_omega:.4g}, "
-            f"K_alpha {gains.K_alpha:.4g}, omega_l0 {gains.omega_l0:.4g}; torque limit {torque_limit:g} N m; "
+            f"K_alpha {gains.K_alpha:.4g}, omega_l0 {gains.omega_l0:.4g}; torque limit {torque_limit:g} N m; gating "
+            f"{gating}{gate_text}; "
             f"{'ENABLED' if enabled else 'disabled'} (enable only when strapped to a leg)")
 
     # -- enable / e-stop ---------------------------------------------------------------------------------------
@@ -164,6 +206,16 @@ class AdmittanceNode(Node):
                 self.runtime.set_ramp_time(float(p.value))
         return SetParametersResult(successful=True)
 
+    def _on_gait_state(self, msg: GaitState) -> None:
+        self.gait_msgs += 1
+        phase = leg_phase_from_msg(msg)
+        if isinstance(phase, str):
+            self.bad_gait_msgs += 1
+            self._phase = None        # bad gait state: zero torque until a good one arrives
+            self._note(phase)
+        else:
+            self._phase = phase
+
     # -- the tick ----------------------------------------------------------------------------------------------
     def _publish_zero(self) -> None:
         self.pub.publish(hip_command_msg(np.zeros(2), self.get_clock().now().to_msg()))
@@ -181,7 +233,7 @@ class AdmittanceNode(Node):
             q, qd, _ = js
             if t <= 0.0:   # unstamped publisher: fall back to the arrival time
                 t = self._last_arrival
-            out = self.runtime.step(t, [q[0], q[2]], [qd[0], qd[2]])
+            out = self.runtime.step(t, [q[0], q[2]], [qd[0], qd[2]], self._phase)
             if out.reasons:
                 self._note("; ".join(out.reasons))
         self._last_stamp = t
@@ -225,7 +277,10 @@ class AdmittanceNode(Node):
             "bad_input_ticks": self.bad_ticks, "stale_events": self.stale_events,
             "tripped": self.runtime.tripped_reason or "no", "last_reason": self.last_reason or "none",
             "K_theta": g.K_theta, "K_omega": g.K_omega, "K_alpha": g.K_alpha, "omega_l0": g.omega_l0,
-            "rate_hz": self.cfg.rate, "torque_limit": self.cfg.torque_limit,
+            "rate_hz": self.cfg.rate, "torque_limit": self.cfg.torque_limit, "gating": self.cfg.gating,
+            "gate_left_hip": f"{out.gate[0]:.3f}" if out else "0", "gate_right_hip":
+                f"{out.gate[1]:.3f}" if out else "0",
+            "gait_state_msgs": self.gait_msgs, "bad_gait_state_msgs": self.bad_gait_msgs,
             "compute_us_median": f"{np.median(comp):.0f}", "compute_us_p99": f"{np.percentile(comp, 99):.0f}",
         }
         self.diag_pub.publish(diagnostics_msg(self.get_clock().now().to_msg(), "admittance_node", level,

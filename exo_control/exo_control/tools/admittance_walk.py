@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 from exo_common.limits import JointLimits, limit
 
-from exo_control.core.admittance_controller import HipAdmittanceRuntime, RuntimeConfig
+from exo_control.core.admittance_controller import HipAdmittanceRuntime, LegPhase, RuntimeConfig
 from exo_control.core.admittance_model import AdmittanceGains, CoupledModel, LegExoParams
 
 HIPS = (0, 2)              # left_hip, right_hip in joint order
@@ -71,14 +71,20 @@ class ZeroTorque:
 
 
 class AdmittanceHips:
-    """The admittance law on both hips (enabled from t = 0 with the node's ramp), the knees at zero torque."""
+    """The admittance law on both hips (enabled from t = 0 with the node's ramp), the knees at zero torque.
+
+    With ``config.gating == "swing"`` the gait-state machine of exo_estimation (``gait`` = its parameters, as
+    config/params/gait_state.yaml gives them to gait_state_node) classifies each sample's measured foot forces, and
+    the law gets the estimate of the PREVIOUS sample: in the graph, gait_state of sample k leaves gait_state_node
+    after joint_states k reached the admittance node, which therefore works with the gait state of sample k − 1."""
 
     def __init__(self, gains: AdmittanceGains, config: RuntimeConfig, limits: JointLimits | None = None,
-                 name: str = "admittance") -> None:
+                 name: str = "admittance", gait: Any = None) -> None:
         self.gains = gains
         self.config = config
         self.limits = limits
         self.name = name
+        self.gait_params = gait
         self.reset()
 
     def reset(self) -> None:
@@ -87,9 +93,23 @@ class AdmittanceHips:
         self.saturated_ticks = 0
         self.ticks = 0
         self.states: set[str] = set()
+        self.gait = None
+        self._phase: LegPhase | None = None
+        if self.config.gating != "none":
+            from exo_estimation.core.gait import GaitStateMachine
+
+            self.gait = GaitStateMachine(self.gait_params)
 
     def update(self, sample: Any) -> np.ndarray:
-        out = self.runtime.step(float(sample.t), sample.q[list(HIPS)], sample.qd[list(HIPS)])
+        out = self.runtime.step(float(sample.t), sample.q[list(HIPS)], sample.qd[list(HIPS)], self._phase)
+        if self.gait is not None:
+            from exo_estimation.core.gait import FLIGHT, GaitInputError
+
+            try:
+                g = self.gait.update(float(sample.t), sample.grf_left, sample.grf_right)
+                self._phase = LegPhase(g.t, g.left_stance, g.right_stance, g.state == FLIGHT)
+            except GaitInputError:
+                self._phase = None       # a bad foot-force sample: no gait state, zero torque (as the node)
         self.ticks += 1
         self.saturated_ticks += int(any(out.saturated))
         self.states.add(out.state)
@@ -252,17 +272,23 @@ def read_walk_bag(path: str | Path, label: str = "") -> BagContents:
 
 # --- per-cycle figures ----------------------------------------------------------------------------------------
 
-FIGURES = ("angle_rms", "velocity_rms", "angle_range", "human_rms", "human_swing_rms", "cuff_rms",
-           "cuff_swing_rms", "motor_rms")
+FIGURES = ("angle_rms", "velocity_rms", "angle_range", "swing_angle_range", "human_rms", "human_swing_rms",
+           "human_stance_rms", "cuff_rms", "cuff_swing_rms", "cuff_stance_rms", "motor_rms", "motor_stance_rms",
+           "heel_strikes")
 FIGURE_TEXT = {
     "angle_rms": ("hip angle RMS about the cycle mean", "rad"),
     "velocity_rms": ("hip velocity RMS", "rad/s"),
     "angle_range": ("hip range of motion", "rad"),
+    "swing_angle_range": ("hip angle excursion in swing", "rad"),
     "human_rms": ("human hip torque RMS (cycle)", "N m"),
     "human_swing_rms": ("human hip torque RMS (swing)", "N m"),
+    "human_stance_rms": ("human hip torque RMS (stance)", "N m"),
     "cuff_rms": ("cuff hip torque RMS (cycle)", "N m"),
     "cuff_swing_rms": ("cuff hip torque RMS (swing)", "N m"),
-    "motor_rms": ("exo hip motor torque RMS", "N m"),
+    "cuff_stance_rms": ("cuff hip torque RMS (stance)", "N m"),
+    "motor_rms": ("exo hip motor torque RMS (cycle)", "N m"),
+    "motor_stance_rms": ("exo hip motor torque RMS (stance)", "N m"),
+    "heel_strikes": ("heel strikes (touch-downs) per cycle", "1"),
 }
 
 
@@ -298,14 +324,24 @@ def cycle_figures(series: WalkSeries, drop: float = 5.0) -> CycleFigures:
             sw = series.swing[sl, leg]
             hum = series.human_torque[sl, leg]
             cuff = series.cuff_torque[sl, leg]
+            mot = series.motor_torque[sl, HIPS[leg]]
             vals["angle_rms"].append(_rms(th - th.mean()))
             vals["velocity_rms"].append(_rms(series.hip_velocity[sl, leg]))
             vals["angle_range"].append(float(th.max() - th.min()))
+            vals["swing_angle_range"].append(float(th[sw].max() - th[sw].min()) if sw.any() else math.nan)
             vals["human_rms"].append(_rms(hum))
             vals["human_swing_rms"].append(_rms(hum[sw]))
+            vals["human_stance_rms"].append(_rms(hum[~sw]))
             vals["cuff_rms"].append(_rms(cuff))
             vals["cuff_swing_rms"].append(_rms(cuff[sw]))
-            vals["motor_rms"].append(_rms(series.motor_torque[sl, HIPS[leg]]))
+            vals["cuff_stance_rms"].append(_rms(cuff[~sw]))
+            vals["motor_rms"].append(_rms(mot))
+            vals["motor_stance_rms"].append(_rms(mot[~sw]))
+            # touch-downs: swing -> contact edges inside the cycle, plus the one that opens it (the sample before a
+            # is the previous cycle's end); one per cycle in a clean gait
+            prev_sw = series.swing[a - 1, leg] if a > 0 else False
+            edges = np.flatnonzero(np.diff(np.concatenate(([prev_sw], sw)).astype(np.int8)) == -1)
+            vals["heel_strikes"].append(float(edges.size))
             n_cycles += int(leg == 0)
     if not vals["angle_rms"]:
         raise WalkEvalError(f"walk series '{series.label}': no whole gait cycle after the first {drop:g} s "

@@ -1,18 +1,22 @@
 """admittance_walk_eval: does the admittance-shaping hip controller assist walking in the simulator? (issue 5)
 
-    admittance_walk_eval batch [--seeds 1 2 3] [--duration 35] [--designs G.yaml ...] [--workers 2]
+    admittance_walk_eval batch [--seeds 1 2 3] [--duration 35] [--designs G.yaml ...] [--gating none swing]
     admittance_walk_eval bags --baseline BAG_OFF --assisted BAG_ON [--design G.yaml]
-    admittance_walk_eval graph [--duration 25] [--out results/admittance/walk_graph]
+    admittance_walk_eval graph [--duration 25] [--gating swing] [--out results/admittance/walk_graph]
 
 batch: walking trials of the simulator core (exo_sim ExoSim, human_mode cuffs, config/params/sim.yaml) with
 (a) no-drive (zero motor torque on all joints) and (b) the admittance law on the hips with the knees at zero torque,
-for each synthesized design; several seeds; the first --drop seconds are dropped. Per gait cycle and hip it compares
-the hip motion (RMS angle, RMS velocity, range) and the RMS true human hip torque (and the cuff torque) against
-no-drive, prints the ratios beside the 1-DOF prediction of each design at the gait frequency, and plots hip angle and
-human hip torque against gait-cycle percent (PNG). Trials are cached (npz, keyed by their inputs) under --out.
+for each synthesized design and each phase gating (none: the law over the whole cycle; swing: only in the leg's
+swing, from the gait-state machine on the measured foot forces, as gait_state_node gives it to the node); several
+seeds; the first --drop seconds are dropped. Per gait cycle and hip it compares the hip motion (RMS angle, RMS
+velocity, range, swing excursion), the RMS true human hip torque and the cuff torque (whole cycle, swing, stance)
+and the touch-downs per cycle against no-drive, prints the ratios beside the 1-DOF prediction of each design at the
+gait frequency, and plots hip angle and human hip torque against gait-cycle percent (PNG). Trials are cached (npz,
+keyed by their inputs) under --out.
 
 bags: the same comparison from two bags of config/launch/admittance_walk.launch.yaml (enabled:=false and :=true).
-graph: records those two bags (the launch file, sim-time lockstep, own ROS_DOMAIN_ID) and then runs `bags` on them.
+graph: records those two bags (the launch file with --gating, sim-time lockstep, own ROS_DOMAIN_ID) and then runs
+`bags` on them.
 
 Exit codes: 0 done; 1 a trial fell or a bag is unusable; 2 bad arguments or files.
 """
@@ -32,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from exo_control.core.admittance_controller import RuntimeConfig
+from exo_control.core.admittance_controller import GATING_MODES, RuntimeConfig
 from exo_control.tools.admittance_walk import (
     AdmittanceHips,
     Comparison,
@@ -88,26 +92,45 @@ class TrialSpec:
     torque_limit: float
     sim_params: tuple            # sorted items of the sim's params (plus human_mode: cuffs)
     runtime: RuntimeConfig
+    gait: tuple = ()             # sorted items of the gait-state machine's params (gating swing)
 
     @property
     def label(self) -> str:
-        return BASELINE if self.design is None else self.design.label
+        return BASELINE if self.design is None else condition_label(self.design, self.runtime.gating)
 
     def key(self) -> str:
         h = hashlib.sha1(repr((self.design.digest() if self.design else None, self.seed, self.duration,
-                               self.torque_limit, self.sim_params, self.runtime)).encode()).hexdigest()[:12]
+                               self.torque_limit, self.sim_params, self.runtime, self.gait)).encode()).hexdigest()[:12]
         return f"{self.label.replace('=', '')}_s{self.seed}_{h}"
 
 
-def runtime_config(rate: float, torque_limit: float) -> RuntimeConfig:
-    """The node's runtime settings from config/params/admittance.yaml, with the launch file's rate and limit."""
+def condition_label(design: Design, gating: str) -> str:
+    """'A_d=0.05' (ungated) or 'A_d=0.05 swing' (gated)."""
+    return design.label if gating == "none" else f"{design.label} {gating}"
+
+
+def runtime_config(rate: float, torque_limit: float, gating: str = "none",
+                   gate_ramp_time: float | None = None) -> RuntimeConfig:
+    """The node's runtime settings from config/params/admittance.yaml, with the launch file's rate, limit and gating
+    (``gate_ramp_time`` None: the YAML's)."""
     p = _node_params("admittance")
     off = p.get("theta_offset", [0.0, 0.0])
+    ramp = float(p.get("gate_ramp_time", 0.1)) if gate_ramp_time is None else float(gate_ramp_time)
     return RuntimeConfig(rate=float(rate), torque_limit=float(torque_limit), ramp_time=float(p.get("ramp_time", 1.0)),
                          stale_samples=float(p.get("stale_samples", 2.0)),
                          velocity_limit=float(p.get("velocity_limit", 8.0)),
                          velocity_source=str(p.get("velocity_source", "measured")),
-                         prewarp=bool(p.get("prewarp", True)), theta_offset=(float(off[0]), float(off[1])))
+                         prewarp=bool(p.get("prewarp", True)), theta_offset=(float(off[0]), float(off[1])),
+                         gating=gating, gate_ramp_time=ramp,
+                         gait_stale_time=float(p.get("gait_stale_time", 0.05)))
+
+
+def gait_params_items() -> tuple:
+    """gait_state_node's GaitParams fields from config/params/gait_state.yaml (sorted items)."""
+    from exo_estimation.core.gait import GaitParams
+
+    p = _node_params("gait_state")
+    return tuple(sorted((k, v) for k, v in p.items() if k in GaitParams.__dataclass_fields__))
 
 
 def run_spec(spec: TrialSpec) -> WalkSeries:
@@ -121,7 +144,9 @@ def run_spec(spec: TrialSpec) -> WalkSeries:
     if spec.design is None:
         ctl = ZeroTorque(limits)
     else:
-        ctl = AdmittanceHips(spec.design.gains, spec.runtime, limits, spec.design.label)
+        from exo_estimation.core.gait import GaitParams
+
+        ctl = AdmittanceHips(spec.design.gains, spec.runtime, limits, spec.label, GaitParams(**dict(spec.gait)))
     sim = ExoSim(cfg)
     log = run_trial(sim, ctl, spec.duration, progress=False)
     return WalkSeries.from_trial_log(log, spec.label)
@@ -183,23 +208,29 @@ def cmd_batch(args: argparse.Namespace) -> int:
         print(f"admittance_walk_eval: no sim parameters in {cfg_dir}/params/sim.yaml", file=sys.stderr)
         return 2
     sim_params.update({"human_mode": "cuffs", "control_rate": float(args.rate)})
-    designs: dict[str, Design] = {}
+    designs: dict[str, Design] = {}       # condition label -> design
+    conditions: list[tuple[Design | None, RuntimeConfig]] = []
     try:
+        gait = gait_params_items()
+        rt0 = runtime_config(args.rate, args.torque_limit)
+        conditions.append((None, rt0))
         for d in args.designs or [str(_repo_config() / n) for n in DEFAULT_DESIGNS]:
             des = load_design(d)
-            designs[des.label] = des
-        rt = runtime_config(args.rate, args.torque_limit)
+            for gating in args.gating:
+                designs[condition_label(des, gating)] = des
+                conditions.append((des, runtime_config(args.rate, args.torque_limit, gating, args.gate_ramp_time)))
     except (WalkEvalError, ValueError) as exc:
         print(f"admittance_walk_eval: error: {exc}", file=sys.stderr)
         return 2
     frozen = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in sim_params.items()
                           if not isinstance(v, dict)))
-    specs = [TrialSpec(d, s, args.duration, args.torque_limit, frozen, rt)
-             for s in args.seeds for d in [None, *designs.values()]]
+    specs = [TrialSpec(d, s, args.duration, args.torque_limit, frozen, rt, gait if rt.gating != "none" else ())
+             for s in args.seeds for d, rt in conditions]
     out = Path(args.out)
     _print(f"admittance_walk_eval batch: {len(specs)} trials ({len(args.seeds)} seeds x {BASELINE} + "
            f"{', '.join(designs)}), {args.duration:g} s each (first {args.drop:g} s dropped), cuffs human, knees at "
-           f"zero torque, hip torque limit {args.torque_limit:g} N m, {args.workers} worker(s); cache {out}/trials")
+           f"zero torque, hip torque limit {args.torque_limit:g} N m, gate ramp {conditions[-1][1].gate_ramp_time:g} s "
+           f"(gating swing), {args.workers} worker(s); cache {out}/trials")
     groups: dict[str, list[WalkSeries]] = {BASELINE: [], **{k: [] for k in designs}}
     fell: list[str] = []
     t0 = time.monotonic()
@@ -228,7 +259,7 @@ def cmd_batch(args: argparse.Namespace) -> int:
         groups[sp.label].append(s if args.until is None else s.until(args.until))
         if s.fallen:
             fell.append(f"{sp.label} seed {sp.seed}")
-    for label, d in designs.items():
+    for label, d in {d.label: d for d in designs.values()}.items():
         g = d.gains
         _print(f"design {label} ({d.path.name}): K_theta {g.K_theta:.3f}, K_omega {g.K_omega:.3f}, "
                f"K_alpha {g.K_alpha:.4f}, omega_l0 {g.omega_l0:.2f}; A = {d.assistance_ratio:.4f}, "
@@ -257,7 +288,7 @@ def cmd_bags(args: argparse.Namespace) -> int:
     except WalkEvalError as exc:
         print(f"admittance_walk_eval: error: {exc}", file=sys.stderr)
         return 2 if "design" in str(exc) else 1
-    label = design.label if not args.label else args.label
+    label = args.label or condition_label(design, getattr(args, "gating", "swing"))
     bag_on = on
     series_on = dataclasses.replace(on.series, label=label)
     for name, b in ((BASELINE, off), (label, bag_on)):
@@ -281,15 +312,15 @@ def cmd_bags(args: argparse.Namespace) -> int:
 
 
 def record_graph_bag(bag: Path, enabled: bool, duration: float, seed: int, timeout: float,
-                     log=_print) -> int:
+                     log=_print, gating: str = "swing") -> int:
     """Run config/launch/admittance_walk.launch.yaml once (own ROS_DOMAIN_ID, processes stopped at the end)."""
     from exo_tools.core.procs import ProcessGroup, installed_executable, ros_env, unique_domain_id
 
     exe = installed_executable("exo_tools", "launch")
     dom = unique_domain_id()
     cmd = [str(exe), "exo_config", "admittance_walk.launch.yaml", f"bag:={bag}", f"enabled:={str(enabled).lower()}",
-           f"duration:={duration:g}", f"seed:={seed}"]
-    log(f"  recording {bag} (enabled {enabled}, {duration:g} s simulated, ROS_DOMAIN_ID {dom})")
+           f"duration:={duration:g}", f"seed:={seed}", f"gating:={gating}"]
+    log(f"  recording {bag} (enabled {enabled}, gating {gating}, {duration:g} s simulated, ROS_DOMAIN_ID {dom})")
     group = ProcessGroup(out=None)
     try:
         proc = group.start("launch", cmd, env=ros_env(dom))
@@ -322,7 +353,8 @@ def cmd_graph(args: argparse.Namespace) -> int:
     bags = {False: out / f"bag_off_{stamp}", True: out / f"bag_on_{stamp}"}
     try:
         for enabled in (False, True):
-            rc = record_graph_bag(bags[enabled], enabled, args.duration, args.seed, args.timeout)
+            rc = record_graph_bag(bags[enabled], enabled, args.duration, args.seed, args.timeout,
+                                  gating=args.gating)
             if rc != 0 and not (bags[enabled] / "metadata.yaml").is_file():
                 print(f"admittance_walk_eval: the graph run (enabled {enabled}) failed with exit code {rc}",
                       file=sys.stderr)
@@ -330,8 +362,8 @@ def cmd_graph(args: argparse.Namespace) -> int:
     except FileNotFoundError as exc:
         print(f"admittance_walk_eval: {exc}: build the workspace (bash ros_ws/setup.sh)", file=sys.stderr)
         return 2
-    ns = argparse.Namespace(baseline=bags[False], assisted=bags[True], design=args.design, label=None,
-                            drop=args.drop, plot=args.plot)
+    ns = argparse.Namespace(baseline=bags[False], assisted=bags[True], design=args.design, gating=args.gating,
+                            label=None, drop=args.drop, plot=args.plot)
     return cmd_bags(ns)
 
 
@@ -347,6 +379,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="score only up to this time [s] (e.g. a graph bag's length, for a like-for-like comparison)")
     b.add_argument("--designs", nargs="+", default=None,
                    help=f"gains YAMLs (default: config/{DEFAULT_DESIGNS[0]} and config/{DEFAULT_DESIGNS[1]})")
+    b.add_argument("--gating", nargs="+", default=list(GATING_MODES), choices=GATING_MODES,
+                   help="phase gating of each design (default: both none and swing)")
+    b.add_argument("--gate-ramp-time", type=float, default=None,
+                   help="[s] gate ramp of gating swing (default: config/params/admittance.yaml gate_ramp_time)")
     b.add_argument("--rate", type=float, default=333.33, help="control rate [Hz] (333.33 or 1000)")
     b.add_argument("--torque-limit", type=float, default=40.0,
                    help="per-hip clip of the law [N m] (the launch file's torque_limit)")
@@ -357,12 +393,15 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--baseline", type=Path, required=True, help="bag with enabled:=false (no-drive)")
     g.add_argument("--assisted", type=Path, required=True, help="bag with enabled:=true")
     g.add_argument("--design", type=Path, default=None, help="gains YAML the graph ran (for the 1-DOF prediction)")
+    g.add_argument("--gating", default="swing", choices=GATING_MODES,
+                   help="the phase gating the assisted bag ran with (for its label)")
     g.add_argument("--label", default=None)
     g.add_argument("--drop", type=float, default=5.0)
     g.add_argument("--plot", default="results/admittance/walk/admittance_walk_graph.png")
     r = sub.add_parser("graph", help="record both bags from the launch file, then compare them")
     r.add_argument("--duration", type=float, default=25.0, help="simulated seconds per bag")
     r.add_argument("--seed", type=int, default=1)
+    r.add_argument("--gating", default="swing", choices=GATING_MODES, help="the assisted bag's phase gating")
     r.add_argument("--timeout", type=float, default=600.0, help="wall seconds per bag before giving up")
     r.add_argument("--design", type=Path, default=None)
     r.add_argument("--drop", type=float, default=5.0)
