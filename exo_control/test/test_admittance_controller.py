@@ -1,5 +1,6 @@
 """Discrete admittance-shaping controller (spec admittance_shaping §7, §8 item 11) and the two-hip runtime."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -7,6 +8,7 @@ import pytest
 from exo_control.core.admittance_controller import (
     AdmittanceShapingController,
     HipAdmittanceRuntime,
+    LegPhase,
     RuntimeConfig,
     acceleration_filter,
     sampled_closed_loop,
@@ -143,3 +145,59 @@ def test_runtime_velocity_watchdog_trips():
     rt.set_enabled(True)
     out = rt.step(0.007, [0.1, 0.1], [1.0, 0.0])
     assert out.state == "active" and out.torque[0] != 0.0
+
+
+# --- swing phase gating (walking) -----------------------------------------------------------------------------
+
+def _gated(rate=333.33, gate_ramp=0.1, **kw):
+    rt = HipAdmittanceRuntime(REFS["A0.05"], RuntimeConfig(rate=rate, ramp_time=0.0, gating="swing",
+                                                           gate_ramp_time=gate_ramp, **kw))
+    rt.set_enabled(True)
+    return rt
+
+
+def test_gating_passes_the_swing_leg_and_ramps_the_stance_leg_to_zero():
+    rate = 333.33
+    rt = _gated(rate)
+    dt = 1.0 / rate
+    left_swing = LegPhase(0.0, left_stance=False, right_stance=True)
+    outs = []
+    for k in range(60):
+        t = k * dt
+        outs.append(rt.step(t, [0.1, -0.1], [1.0, -1.0], dataclasses.replace(left_swing, t=t - dt)))
+    gates = np.array([o.gate for o in outs])
+    # the swing leg's gate rises 0 -> 1 over gate_ramp_time (0.1 s = 33.3 samples), the stance leg's stays 0
+    assert gates[0, 0] == pytest.approx(dt / 0.1, rel=1e-6)
+    assert np.all(np.diff(gates[:, 0]) >= 0.0) and gates[32, 0] < 1.0 and gates[34, 0] == 1.0
+    assert np.all(gates[:, 1] == 0.0)
+    assert np.all([o.torque[1] == 0.0 for o in outs]) and outs[-1].torque[0] == pytest.approx(outs[-1].raw_torque[0])
+    assert outs[-1].raw_torque[1] != 0.0      # the stance leg's law keeps running (filters warm for its swing)
+    # the left leg lands: its torque ramps to zero within gate_ramp_time, never jumps
+    t0 = 60 * dt
+    both = LegPhase(t0, True, True)
+    tau = [rt.step(t0 + k * dt, [0.1, -0.1], [1.0, -1.0], dataclasses.replace(both, t=t0 + (k - 1) * dt)).torque[0]
+           for k in range(40)]
+    assert tau[0] > 0.0 and np.all(np.diff(tau) < 0.0 + 1e-12) and tau[-1] == 0.0
+
+
+@pytest.mark.parametrize("phase, why", [(None, "no gait state"), (LegPhase(-1.0, False, False), "stale"),
+                                        (LegPhase(0.5, False, False, flight=True), "FLIGHT")])
+def test_gating_zero_torque_on_missing_stale_or_flight_gait_state(phase, why):
+    rate = 333.33
+    rt = _gated(rate, gate_ramp=0.0)
+    ok = rt.step(0.5, [0.1, -0.1], [1.0, -1.0], LegPhase(0.5, False, False))
+    assert np.all(ok.torque != 0.0) and ok.gate == (1.0, 1.0)
+    out = rt.step(0.5 + 1.0 / rate, [0.1, -0.1], [1.0, -1.0], phase)
+    assert np.all(out.torque == 0.0) and out.gate == (0.0, 0.0)
+    assert any(why in r for r in out.reasons), out.reasons
+
+
+def test_gating_none_ignores_the_gait_state_and_bad_config_is_rejected():
+    rt = HipAdmittanceRuntime(REFS["A0.05"], RuntimeConfig(rate=333.33, ramp_time=0.0))
+    rt.set_enabled(True)
+    out = rt.step(0.0, [0.1, -0.1], [1.0, -1.0], None)
+    assert np.all(out.torque != 0.0) and out.gate == (1.0, 1.0)
+    with pytest.raises(ValueError, match="gating"):
+        RuntimeConfig(gating="stance")
+    with pytest.raises(ValueError, match="gait_stale_time"):
+        RuntimeConfig(gating="swing", gait_stale_time=0.0)

@@ -132,8 +132,9 @@ def test_design_errors(tmp_path):
 
 
 class _Sample:
-    def __init__(self, t, q, qd):
+    def __init__(self, t, q, qd, grf_left=(0.0, 300.0), grf_right=(0.0, 300.0)):
         self.t, self.q, self.qd = t, np.asarray(q, float), np.asarray(qd, float)
+        self.grf_left, self.grf_right = np.asarray(grf_left, float), np.asarray(grf_right, float)
 
 
 def test_admittance_hips_commands_only_the_hips_and_goes_through_the_last_hop():
@@ -182,3 +183,92 @@ def test_design_label_and_digest():
     d = load_design(SIM_HIP)
     assert isinstance(d, Design) and d.label == "A_d=0.05"
     assert len(d.digest()) == 10
+
+
+# --- stance / swing figures, touch-downs, swing gating --------------------------------------------------------
+
+def test_stance_figures_and_one_touch_down_per_cycle():
+    s = synthetic()
+    f = cycle_figures(s, drop=5.0)
+    st = np.linspace(0.0, 0.7, 10001)
+    assert np.allclose(f.values["human_stance_rms"], 20.0 * math.sqrt(np.mean(np.cos(2 * np.pi * st) ** 2)),
+                       rtol=2e-3)
+    assert np.allclose(f.values["heel_strikes"], 1.0)
+    # a foot that lands, lifts 30 ms later and lands again: two touch-downs in that cycle, one in the others
+    sw = s.swing.copy()
+    i = int(np.searchsorted(s.t, 9.0 + 0.02))                      # left heel strike at 9 s (own phase 0)
+    sw[i:i + 10, 0] = True
+    f2 = cycle_figures(dataclasses.replace(s, swing=sw), drop=5.0)
+    left = f2.values["heel_strikes"][:f2.cycles]
+    assert sorted(left.tolist()) == [1.0, 1.0, 1.0, 2.0]
+
+
+def test_gated_admittance_hips_zero_the_stance_leg_from_the_foot_forces():
+    """The batch controller runs the gait-state machine on the foot forces and gates with the previous sample's
+    estimate (as the node gets gait_state k after joint_states k): the loaded (stance) leg gets no torque."""
+    from exo_estimation.core.gait import GaitParams
+
+    g = AdmittanceGains(10.0, 2.0, 0.0, 50.0)
+    rt = RuntimeConfig(rate=333.33, torque_limit=40.0, ramp_time=0.0, gating="swing", gate_ramp_time=0.0)
+    ctl = AdmittanceHips(g, rt, None, gait=GaitParams())
+    q, qd = [0.2, -0.5, -0.1, -0.4], [0.5, 1.0, -0.5, 1.0]
+    first = ctl.update(_Sample(0.0, q, qd, (0.0, 0.0), (0.0, 600.0)))   # no gait state yet: zero torque
+    assert np.all(first == 0.0)
+    tau = [ctl.update(_Sample(k * 0.003, q, qd, (0.0, 0.0), (0.0, 600.0))) for k in range(1, 5)]
+    assert tau[-1][0] == pytest.approx(10.0 * 0.2 + 2.0 * 0.5) and tau[-1][2] == 0.0   # left swings, right stands
+    # a non-finite foot force: no gait state for the next sample, zero torque
+    ctl.update(_Sample(0.015, q, qd, (np.nan, 0.0), (0.0, 600.0)))
+    assert np.all(ctl.update(_Sample(0.018, q, qd, (0.0, 0.0), (0.0, 600.0))) == 0.0)
+
+
+def _walk(design, gating, duration):
+    params = dict(cli._node_params("sim"))
+    params.update({"human_mode": "cuffs", "control_rate": 333.33})
+    frozen = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in params.items()
+                          if not isinstance(v, dict)))
+    rt = cli.runtime_config(333.33, 40.0, gating)
+    return cli.run_spec(cli.TrialSpec(design, 1, duration, 40.0, frozen, rt,
+                                      cli.gait_params_items() if gating != "none" else ()))
+
+
+@pytest.fixture(scope="module")
+def walks():
+    """14 s of cuffs walking (3 gait cycles per hip scored after 5 s): no-drive, the A_d = 0.05 design of the
+    simulated hip ungated and swing-gated (the launch file's default). ~10 s of CPU."""
+    d = load_design(SIM_HIP)
+    return {"off": _walk(None, "none", 14.0), "none": _walk(d, "none", 14.0), "swing": _walk(d, "swing", 14.0)}
+
+
+def test_swing_gated_hips_assist_walking_against_no_drive(walks):
+    """What a user of the walking launch file relies on: for the same reference motion the person needs less hip
+    torque than with no-drive in swing AND over the whole cycle, the hip moves as much, and each foot lands once
+    per cycle."""
+    base = [cycle_figures(walks["off"])]
+    c = compare(base, [cycle_figures(walks["swing"])], "swing")
+    assert not walks["swing"].fallen
+    assert c.ratio["human_swing_rms"] < 0.98, c.ratio
+    assert c.ratio["human_rms"] < 0.98, c.ratio             # no increase over the whole cycle
+    assert c.ratio["human_stance_rms"] < 1.0, c.ratio
+    assert abs(c.ratio["angle_rms"] - 1.0) < 0.03 and abs(c.ratio["swing_angle_range"] - 1.0) < 0.03, c.ratio
+    assert np.all(cycle_figures(walks["swing"]).values["heel_strikes"] == 1.0)
+    assert c.condition["motor_rms"] > 5.0                   # the hips really were driven
+
+
+def test_swing_gating_gives_zero_hip_torque_in_mid_stance(walks):
+    s = walks["swing"]
+    keep = s.t > 5.0
+    for leg, j in ((0, 0), (1, 2)):
+        own = (s.phase - (0.0, 0.5)[leg]) % 1.0
+        mid = keep & (own > 0.2) & (own < 0.65)             # stance, past the heel-strike ramp, before push-off
+        assert np.all(~s.swing[mid, leg])
+        assert np.all(s.motor_torque[mid, j] == 0.0), np.abs(s.motor_torque[mid, j]).max()
+        swing = keep & s.swing[:, leg]
+        assert np.abs(s.motor_torque[swing, j]).max() > 10.0
+
+
+def test_ungated_law_raises_the_whole_cycle_effort(walks):
+    """Why the walking default is gated: ungated, the same design lowers the swing torque but pushes on the stance
+    leg, and the person's whole-cycle hip torque rises above no-drive."""
+    base = [cycle_figures(walks["off"])]
+    c = compare(base, [cycle_figures(walks["none"])], "none")
+    assert c.ratio["human_swing_rms"] < 0.95 and c.ratio["human_stance_rms"] > 1.05, c.ratio
