@@ -1,7 +1,10 @@
 """System test of config/launch/admittance_walk.launch.yaml (installed executables, own ROS_DOMAIN_ID): the walking
 graph with the admittance-shaping hips runs briefly in simulated-time lockstep and records a bag in which
 - every joint_torque_cmd comes from the admittance node and names only the two hips, one per sample;
-- the hips really get the controller's torque (ground truth motor torque non-zero after the enable ramp);
+- the hips really get the controller's torque in swing, and none in stance (the launch file's default gating:=swing,
+  from gait_state_node's gait_state): the left leg stands for the whole 2 s (the trial starts at its heel strike)
+  and its hip gets exactly zero motor torque, the right leg swings from ~0.7 s and its hip is driven;
+- gait_state is recorded with the right leg in swing at some point, and the node reports gating swing;
 - the knees, never commanded, are at zero motor torque in the ground truth, except the last hop's damping beyond
   the knee velocity limit (which acts against the motion);
 - nothing faulted: no fall, the sim's safety state never SAFE_STATE or ESTOP, no ERROR diagnostics, the admittance
@@ -15,7 +18,7 @@ import pytest
 
 pytestmark = pytest.mark.system
 
-DURATION = 1.2          # [s] simulated (the lockstep graph runs ~0.1x real time on a loaded 2-core machine)
+DURATION = 2.0          # [s] simulated (the lockstep graph runs 0.1-0.6x real time on a loaded 2-core machine)
 VELOCITY_LIMIT = 3.0    # [rad/s] config/params/sim.yaml velocity_limit
 
 
@@ -37,7 +40,7 @@ def test_admittance_walk_graph_bag(graph, graph_env, tmp_path):
         pytest.skip(f"admittance_walk.launch.yaml not installed ({exc}): run ros_ws/setup.sh")
     bag = tmp_path / "bag"
     proc = graph.start("launch", [str(_exe("exo_tools", "launch")), "exo_config", "admittance_walk.launch.yaml",
-                                  f"bag:={bag}", f"duration:={DURATION}", "start_delay:=1.0", "enabled:=true"],
+                                  f"bag:={bag}", f"duration:={DURATION}", "start_delay:=3.0", "enabled:=true"],
                        env=graph_env)
     deadline = time.monotonic() + 55.0
     while proc.alive() and time.monotonic() < deadline:
@@ -46,13 +49,15 @@ def test_admittance_walk_graph_bag(graph, graph_env, tmp_path):
     assert proc.poll() == 0, f"launch failed: {proc.lines[-15:]}"
     assert (bag / "metadata.yaml").is_file(), f"no bag: {proc.lines[-15:]}"
 
-    truth, cmds, safety, errors, states = [], [], [], [], set()
+    truth, cmds, safety, errors, states, gating, gait = [], [], [], [], set(), set(), []
     for m in read_bag(bag):
         msg = m.msg
         if m.topic == "/sim/ground_truth":
             truth.append(msg)
         elif m.topic == "/joint_torque_cmd":
             cmds.append(msg)
+        elif m.topic == "/gait_state":
+            gait.append(msg)
         elif m.topic == "/safety_state":
             safety.append(int(msg.level))
         elif m.topic == "/diagnostics":
@@ -62,6 +67,7 @@ def test_admittance_walk_graph_bag(graph, graph_env, tmp_path):
                     errors.append(f"{st.name}: {st.message}")
                 if "admittance" in st.name:
                     states.update(kv.value for kv in st.values if kv.key == "state")
+                    gating.update(kv.value for kv in st.values if kv.key == "gating")
     n = int(round(DURATION / 0.003))
     assert len(truth) >= 0.9 * n, f"{len(truth)} ground-truth samples of {n}"
     # hip-only commands from the admittance node, about one per sample (lockstep)
@@ -71,12 +77,22 @@ def test_admittance_walk_graph_bag(graph, graph_env, tmp_path):
     stamps = [c.header.stamp.sec * 10**9 + c.header.stamp.nanosec for c in cmds]
     truth_stamps = {t.header.stamp.sec * 10**9 + t.header.stamp.nanosec for t in truth}
     assert sum(s in truth_stamps for s in stamps) >= 0.9 * len(cmds), "commands not stamped with the samples"
-    # the hips get the law's torque (ramp 1 s), the knees zero apart from the velocity-limit damping
+    # swing gating: the right (swinging) hip gets the law's torque (enable ramp 1 s), the left (standing) hip none;
+    # the knees zero apart from the velocity-limit damping
     motor = np.array([t.motor_torque for t in truth])
     v = np.array([t.v for t in truth])
+    left_contact = np.array([t.left_contact for t in truth])
+    right_contact = np.array([t.right_contact for t in truth])
     t_s = np.array([t.header.stamp.sec + t.header.stamp.nanosec * 1e-9 for t in truth])
-    late = t_s > 0.5
-    assert np.abs(motor[late][:, [0, 2]]).max() > 0.5, "no admittance torque reached the hips"
+    assert gating == {"swing"}, gating
+    # (the first sample, at t = 0, has no load yet: FLIGHT, held for the machine's 150 ms dwell; skip 0.2 s)
+    walking = [g for g in gait if g.header.stamp.sec + g.header.stamp.nanosec * 1e-9 > 0.2]
+    assert walking and any(not g.right_stance for g in walking) and all(g.left_stance for g in walking), \
+        "gait_state: the right leg never swung or the left leg left the ground"
+    assert left_contact.all(), "the left foot left the ground in the first 2 s"
+    assert np.all(motor[:, 0] == 0.0), f"stance (left) hip driven: {np.abs(motor[:, 0]).max():.3g} N m"
+    right_swing = (~right_contact) & (t_s > 0.5)
+    assert right_swing.any() and np.abs(motor[right_swing, 2]).max() > 0.5, "no admittance torque in the swing"
     assert np.abs(motor[:, [0, 2]]).max() <= 40.0 + 1e-9
     for j, vi in ((1, 4), (3, 6)):
         knee_v = v[:, vi]
