@@ -29,12 +29,14 @@ class Controller:
         self.samples = []
         self.active = True
         self.bridge = None
+        self.t_last_command = -math.inf      # time.time() of the last command (the virtual bus's clock)
         self.lock = threading.Lock()
 
     def on_sample(self, s) -> None:
         with self.lock:
             self.samples.append(s)
         if self.active and self.bridge is not None:
+            self.t_last_command = time.time()
             self.bridge.command(NAMES, CMD.tolist())
 
     def after(self, t: float):
@@ -44,15 +46,18 @@ class Controller:
 
 @pytest.fixture
 def rig():
-    """Bridge + emulator at RATE with a controller, started and enabled; always closed."""
+    """Bridge + emulator at RATE with a controller, started and enabled, every frame traced; always closed.
+    Supervision as on the exoskeleton: max_missed_cycles and response_wait at their defaults (2, 0.5)."""
     ctl = Controller()
-    # 4 missed SYNCs (20 ms) before "lost": this shared 2-core machine stalls processes for 10+ ms under load
-    cfg = default_config(RATE, heartbeat_period=0.01, heartbeat_timeout=0.04, max_missed_cycles=4)
-    lb = build_loopback(cfg, default_safety(command_timeout=0.03, quick_stop_delay=0.3), on_sample=ctl.on_sample)
+    cfg = default_config(RATE, heartbeat_period=0.01, heartbeat_timeout=0.04)
+    assert cfg.max_missed_cycles == 2
+    lb = build_loopback(cfg, default_safety(command_timeout=0.03, quick_stop_delay=0.3), on_sample=ctl.on_sample,
+                        trace=True)
     ctl.bridge = lb.bridge
     try:
         assert lb.bridge.wait_enabled(3.0), lb.bridge.status()
         time.sleep(0.1)
+        assert not lb.bridge.safety.latched, lb.bridge.safety.latched     # no false trip before the test
         yield lb, ctl
     finally:
         lb.close()
@@ -72,16 +77,23 @@ def assert_running(lb):
     assert np.allclose(rec.applied, CMD, atol=0.05), rec
 
 
-def periods(lb, n):
-    """n control periods, plus how late this machine's scheduler woke the SYNC thread recently (the drives
-    apply the safe state at a SYNC, so a late SYNC delays it by exactly that much)."""
-    late = lb.runner.late[-200:] if lb.runner is not None else [0.0]
-    return n * PERIOD + max(late)
+#: the goal of issue 7: every fault -> safe state within two control periods
+GOAL_PERIODS = 2
 
 
-def safe_time(lb, t0, joints=None, timeout=0.5):
-    assert wait_for(lambda: lb.emulator.first_safe_sync(t0, joints) is not None, timeout), "never reached safe state"
-    return lb.emulator.first_safe_sync(t0, joints).t - t0
+def periods_to_safe(lb, fault, **kw):
+    """Control periods from the fault to the safe state counted on the bus: SYNC frames from the reference (the
+    earliest moment the bridge can know, bustrace.py) to the first all-zero command frames of every drive.
+    A count of frames, deterministic on the virtual bus: no wall-clock bound is asserted."""
+    found = []
+
+    def measured() -> bool:
+        m = lb.safe_state_periods(fault, **kw)
+        if m is not None:
+            found.append(m)
+        return m is not None
+    assert wait_for(measured, 1.0), f"{fault}: no safe state on the bus"
+    return found[-1]
 
 
 # --- start-up --------------------------------------------------------------------------------------------------
@@ -243,12 +255,11 @@ def _no_valid_after(ctl, t0, joint, settle=0.0):
 def test_drive_fault_sends_all_drives_to_safe_state(rig, emcy):
     lb, ctl = rig
     assert_running(lb)
+    t_before = time.time()
     t0 = lb.emulator.inject_fault(1, code=0x2310, emcy=emcy)
-    dt = safe_time(lb, t0)
-    # EMCY: at once. Statusword only: seen in the TPDO of the next SYNC, applied at the SYNC after (+ the frames'
-    # handling in the emulator and the bridge)
-    bound = periods(lb, 2) if emcy else periods(lb, 2) + 0.5 * PERIOD
-    assert dt <= bound, f"fault -> safe state took {dt * 1e3:.1f} ms"
+    # EMCY: zero frames at once (0 SYNCs). Statusword only: seen in the TPDO answering the next SYNC (0-1 SYNCs)
+    m = periods_to_safe(lb, "emcy" if emcy else "statusword", joint=1, after=t_before)
+    assert m.periods <= GOAL_PERIODS, m
     time.sleep(0.1)
     _no_valid_after(ctl, t0, 1)
     reasons = " ".join(lb.bridge.safety.latched)
@@ -274,10 +285,11 @@ def test_drive_fault_sends_all_drives_to_safe_state(rig, emcy):
 def test_drive_silence_is_detected_from_the_missing_pdos(rig):
     lb, ctl = rig
     t0 = lb.emulator.silence(2)
-    dt = safe_time(lb, t0, joints=[0, 1, 3])
-    # the first unanswered SYNC comes within one period, then max_missed_cycles SYNCs (+ the late-answer wait)
+    # reference: the first SYNC right_hip leaves unanswered. Its miss counts at the end of that SYNC's cycle, the
+    # second (max_missed_cycles = 2) at the end of the next: zero frames before the third SYNC -> 2 periods
+    m = periods_to_safe(lb, "silence", joint=2)
     c = lb.bridge.config
-    assert dt <= periods(lb, c.max_missed_cycles + 1 + c.response_wait), f"{dt * 1e3:.1f} ms"
+    assert m.periods <= c.max_missed_cycles <= GOAL_PERIODS, m
     time.sleep(0.05)
     _no_valid_after(ctl, t0 + PERIOD, 2)
     assert any("right_hip (node 3) lost" in r for r in lb.bridge.safety.latched)
@@ -291,20 +303,22 @@ def test_drive_silence_is_detected_from_the_missing_pdos(rig):
 def test_heartbeat_loss(rig):
     lb, ctl = rig
     t0 = lb.emulator.mute_heartbeat(0)
-    timeout = lb.bridge.config.heartbeat_timeout
-    dt = safe_time(lb, t0 + timeout, timeout=1.0)
-    assert dt <= periods(lb, 2) + lb.bridge.config.heartbeat_period, f"{dt * 1e3:.1f} ms after the timeout"
+    # reference: the last heartbeat on the bus + the consumer timeout; checked at every tick (0-1 SYNCs)
+    assert wait_for(lambda: lb.bridge.safety.safe, 1.0)
+    m = periods_to_safe(lb, "heartbeat", joint=0)
+    assert m.periods <= GOAL_PERIODS, m
     assert any("left_hip (node 1) lost: no heartbeat" in r for r in lb.bridge.safety.latched)
     time.sleep(0.05)
-    _no_valid_after(ctl, t0 + timeout + 2 * PERIOD, 0)
+    _no_valid_after(ctl, t0 + lb.bridge.config.heartbeat_timeout + 2 * PERIOD, 0)
 
 
 @pytest.mark.parametrize("kind", ["passive", "bus_off"])
 def test_bus_error_passive_and_bus_off(rig, kind):
     lb, ctl = rig
-    t0 = lb.emulator.inject_bus_error(kind)
-    dt = safe_time(lb, t0)
-    assert dt <= periods(lb, 2), f"{dt * 1e3:.1f} ms"
+    t_before = time.time()
+    lb.emulator.inject_bus_error(kind)
+    m = periods_to_safe(lb, "bus_error", after=t_before)     # reference: the error frame
+    assert m.periods <= GOAL_PERIODS, m
     st = lb.bridge.status()
     assert st.bus_state == kind and st.bus_errors >= 1
     assert not lb.bridge.reset()[0]                       # refused until the controller reports error-active
@@ -324,10 +338,10 @@ def test_bus_warning_is_reported_not_tripped(rig):
 
 def test_estop_is_latched_until_reset(rig):
     lb, ctl = rig
-    t0 = time.monotonic()
+    t0 = time.time()
     lb.bridge.estop(True)
-    dt = safe_time(lb, t0)
-    assert dt <= periods(lb, 2), f"{dt * 1e3:.1f} ms"
+    m = periods_to_safe(lb, "time", reference_time=t0)       # reference: the e-stop input
+    assert m.periods <= GOAL_PERIODS, m
     lb.bridge.estop(False)
     time.sleep(0.05)
     assert not lb.emulator.history[-1].applied.any()      # release is not a reset
@@ -340,12 +354,14 @@ def test_command_watchdog_zero_torque_then_quick_stop(rig):
     lb, ctl = rig
     assert_running(lb)
     ctl.active = False
-    t_last = time.monotonic()
+    time.sleep(2 * PERIOD)                                 # a command already under way has been sent
     cfg = lb.bridge.safety.config
-    dt = safe_time(lb, t_last + cfg.command_timeout)
-    assert dt <= periods(lb, 2), f"stale -> zero torque took {dt * 1e3:.1f} ms after the timeout"
-    rec = lb.emulator.first_safe_sync(t_last + cfg.command_timeout)
-    assert all(st == State.OPERATION_ENABLED for st in rec.states), rec     # zero torque first, still enabled
+    # reference: the last command + the command timeout (the stale command's zero torque, drives still enabled)
+    m = periods_to_safe(lb, "time", reference_time=ctl.t_last_command + cfg.command_timeout)
+    assert m.periods <= GOAL_PERIODS, m
+    t_safe_mono = time.monotonic() - (time.time() - m.t_safe)
+    rec = lb.emulator.first_safe_sync(t_safe_mono)
+    assert rec is not None and all(st == State.OPERATION_ENABLED for st in rec.states), rec   # zero torque first
     assert wait_for(lambda: all(d.state == State.QUICK_STOP_ACTIVE for d in lb.bridge.status().drives), 1.0)
     assert any("watchdog" in r for r in lb.bridge.safety.latched)
 

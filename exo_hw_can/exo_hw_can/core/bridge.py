@@ -5,7 +5,9 @@ canopen is used for what it does well (NMT, SDO configuration from the EDS, the 
 packs and parses PDOs directly on python-can frames with precompiled structs (see pdo.py).
 
 Cycle (one ``tick()`` per control period):
-  1. check that every drive answered the previous SYNC (else: PDO loss -> fault) and the heartbeats;
+  1. check that every drive answered the previous SYNC within its cycle (a missing answer counts as a miss at the
+     end of that SYNC's cycle, i.e. at this tick; ``max_missed_cycles`` misses in a row -> node lost -> fault)
+     and the heartbeats;
   2. drives whose command frame (RPDO) for this cycle was not yet sent get it now (latest command through the
      last-hop safety, or the safe state);
   3. SYNC. The drives apply the RPDO received before the SYNC (cyclic synchronous torque) and answer with their
@@ -83,7 +85,10 @@ class BridgeConfig:
     hub_scales: dict = field(default_factory=lambda: dict(HUB_SCALES))
     heartbeat_period: float = 0.05         # [s] producer heartbeat time written to 0x1017
     heartbeat_timeout: float = 0.15        # [s] consumer: no heartbeat for this long -> fault
-    max_missed_cycles: int = 2             # SYNCs in a row a node may leave unanswered before it counts as lost
+    max_missed_cycles: int = 2             # SYNCs in a row a node may leave unanswered (while other nodes answer
+                                           # them) before it counts as lost
+    max_stalled_cycles: int = 10           # SYNCs in a row no node answers at all (bus, power of all drives or the
+                                           # bridge's own receive path stalled) before all drives count as lost
     response_wait: float = 0.5             # [periods] a tick waits at most this long for late answers (lets a
                                            # descheduled receive thread catch up before a node counts as silent)
     max_torque: float = 80.0               # [Nm] link side, written to 0x6072 (drive's own limit)
@@ -108,6 +113,8 @@ class BridgeConfig:
             raise ValueError(f"cycle rate must be in (0, 10000] Hz, got {self.rate}")
         if self.heartbeat_timeout <= self.heartbeat_period:
             raise ValueError("heartbeat_timeout must exceed heartbeat_period")
+        if self.max_missed_cycles < 1 or self.max_stalled_cycles < self.max_missed_cycles:
+            raise ValueError("need 1 <= max_missed_cycles <= max_stalled_cycles")
         if not 1 <= self.hub_every <= 240:
             raise ValueError("hub_every must be 1..240")
 
@@ -176,6 +183,8 @@ class _Node:
         self.full_mask = (1 << len(tpdos)) - 1
         self.got = 0
         self.missed = 0
+        self.miss_counted = False     # the last check counted a miss (undone if the answer was on the bus in time)
+        self.late = 0                 # TPDOs of the previous SYNC read after the check (stamped before this SYNC)
         self.raw: dict[str, int] = {}
         self.statusword = 0
         self.state = State.UNKNOWN
@@ -263,6 +272,8 @@ class CanBridge:
         self.t_sync = -math.inf
         self.t_operational = math.inf
         self.bus_errors = 0
+        self.stalled_cycles = 0        # SYNCs in a row that no node answered
+        self._t_sync_stamp = 0.0       # time.time() of the latest SYNC
         self.bus_state = "active"
         self._send_failures = 0
         self._sample_done = False
@@ -439,18 +450,51 @@ class CanBridge:
             self.cycle += 1
             for d in self.drives:
                 d.got = 0
+                d.late = 0
                 d.rpdo_count = 0
             self._sample_done = False
             self.t_sync = self.clock()
+            self._t_sync_stamp = time.time()     # the bus's timestamp domain (virtual: time.time(); SocketCAN: rx)
             self._send(can.Message(arbitration_id=SYNC_COB_ID, data=b"", is_extended_id=False))
         if sample is not None and self.on_sample is not None:
             self.on_sample(sample)
 
     def _answered(self) -> bool:
-        return all(d.got == d.full_mask or d.lost or not d.armed for d in self.drives)
+        """True when the tick need not wait any longer for answers to the last SYNC.
+
+        The wait (``response_wait``) is a tolerance for a receive thread that was descheduled, not for a drive
+        that is silent: it ends as soon as every drive that answered the SYNC before has answered this one. A
+        drive that already left the previous SYNC unanswered does not extend it once another drive's complete
+        answer shows that the receive thread has handled this cycle's burst; so a silent drive costs one wait (at
+        its first miss, which shifts only that SYNC: the schedule is absolute) and the next SYNC's check counts
+        its second miss on time. If no drive has answered at all (the whole process or bus stalled), it waits.
+        """
+        pending = [d for d in self.drives if d.armed and not d.lost and d.got != d.full_mask]
+        if not pending:
+            return True
+        if any(d.missed == 0 or d.got for d in pending):    # late after a good cycle, or an answer half-read
+            return False
+        return any(d.got == d.full_mask for d in self.drives if d.armed and not d.lost)
 
     def _check_responses(self, now: float) -> None:
+        """Supervision at the end of the last SYNC's cycle. A node's missing answer counts as a miss when the
+        cycle was observed, i.e. another drive's complete answer to that SYNC arrived (the bus and the receive
+        path worked): ``max_missed_cycles`` misses in a row -> lost. A cycle that no drive answered says nothing
+        about a drive that answered the cycle before (the whole process or bus stalled; on the exoskeleton a dead
+        bus also shows as missing ACKs -> error-passive): ``max_stalled_cycles`` of them in a row -> every drive
+        lost. (An unobserved cycle neither counts nor clears a drive's misses: on the exoskeleton it means the
+        bridge itself was descheduled, and a bridge that is not running sends no SYNC and no safe command either.)"""
         c = self.config
+        # evidence from the drives only: they all answer every SYNC (the hub's set may be from an older SYNC)
+        observed = any(d.armed and not d.lost and d.got == d.full_mask for d in self.drives)
+        waiting = [d for d in self.drives if d.armed and not d.lost]
+        self.stalled_cycles = 0 if observed or not waiting else self.stalled_cycles + 1
+        if self.stalled_cycles >= c.max_stalled_cycles:
+            for d in waiting:
+                d.lost = True
+                d.faulted = True
+            self._trip(f"no PDO answer from any node to {self.stalled_cycles} SYNC(s): "
+                       + ", ".join(f"{d.name} (node {d.node_id})" for d in waiting) + " lost", None)
         for n in self.nodes:
             allowed = c.max_missed_cycles * (c.hub_every if n is self.hub else 1)
             if not n.armed:
@@ -463,10 +507,14 @@ class CanBridge:
                 pass
             elif n.got == n.full_mask:
                 n.missed = 0
+                n.miss_counted = False
                 if n is self.hub:
                     n.got = 0          # the hub answers every hub_every-th SYNC: count its sets, not cycles
+            elif not observed:
+                n.miss_counted = False     # an unobserved cycle counts in stalled_cycles, not against the node
             else:
                 n.missed += 1
+                n.miss_counted = True
                 if n.missed >= allowed and not n.lost:
                     n.lost = True
                     self._trip(f"{n.name} (node {n.node_id}) lost: no PDO answer to {n.missed} SYNC(s)", n)
@@ -483,6 +531,10 @@ class CanBridge:
         ready = all(d.state == State.OPERATION_ENABLED and not d.faulted for d in self.drives)
         self._decision = self.safety.decide(np.where(np.isfinite(self._qd), self._qd, 0.0), now, ready)
         return self._decision
+
+    def rpdo_torque(self, data: bytes) -> int:
+        """Target torque [per mille] carried by a command frame (RPDO) of this bridge's map."""
+        return self.rpdo.unpack(bytes(data))[self._rpdo_torque_at]
 
     def _send_rpdo(self, d: _Node) -> None:
         dec = self._decision
@@ -576,6 +628,7 @@ class CanBridge:
             ok, msg = self.safety.reset()
             if not ok:
                 return False, msg
+            self.stalled_cycles = 0
             for n in self.nodes:
                 n.faulted = n.lost = n.emcy = False
                 n.missed = 0
@@ -608,15 +661,25 @@ class CanBridge:
                 raw = n.raw
                 for name, v in zip(layout.names, values):
                     raw[name] = v
-                n.got |= 1 << k
-                if n.got == n.full_mask:
-                    self._boot_cv.notify_all()
+                late = n is not self.hub and 0.0 < msg.timestamp < self._t_sync_stamp
+                if late:
+                    # on the bus before the latest SYNC: an answer to the previous SYNC that this thread read
+                    # after the check (receive lag, not a bus miss): it undoes that miss, it does not answer
+                    # the latest SYNC. (Buses without timestamps, e.g. the TCP relay, give 0: not used.)
+                    n.late |= 1 << k
+                    if n.late == n.full_mask and n.miss_counted and not n.lost:
+                        n.missed -= 1
+                        n.miss_counted = False
+                else:
+                    n.got |= 1 << k
+                    if n.got == n.full_mask:
+                        self._boot_cv.notify_all()
                 if n is self.hub:
                     imu, feet = self._hub_readings(layout, now)
                 else:
                     if "statusword" in layout.names:
                         self._on_statusword(n, raw["statusword"], now)
-                    if self.on_sample is not None and not self._sample_done and all(
+                    if not late and self.on_sample is not None and not self._sample_done and all(
                             d.got == d.full_mask or d.faulted for d in self.drives):
                         sample = self._make_sample()
                         self._sample_done = True

@@ -4,6 +4,7 @@ No rclpy. The cross-process variant (bridge and emulator as separate processes o
 
 from __future__ import annotations
 
+import math
 import os
 import uuid
 from dataclasses import dataclass, replace
@@ -13,7 +14,9 @@ import can
 from exo_common.joints import JOINT_NAMES
 from exo_common.limits import JointLimits
 
+from . import bustrace
 from .bridge import BridgeConfig, CanBridge, CycleRunner, DriveConfig
+from .bustrace import BusTrace, SafeStateMeasure
 from .emulator import DriveNetworkEmulator
 from .plant import JointInertiaPlant, Plant
 from .safety import LastHopSafety, SafetyConfig
@@ -60,6 +63,7 @@ class Loopback:
     emulator: DriveNetworkEmulator
     runner: CycleRunner | None
     buses: list
+    trace: BusTrace | None = None
 
     def close(self) -> None:
         if self.runner is not None:
@@ -68,23 +72,68 @@ class Loopback:
             self.bridge.stop()
         finally:
             self.emulator.stop()
+            if self.trace is not None:
+                self.trace.close()
             for b in self.buses:
                 b.shutdown()
+
+    def safe_state_periods(self, fault: str, joint: int | None = None, after: float = -math.inf,
+                           reference_time: float | None = None, timeout: float = 0.0) -> SafeStateMeasure | None:
+        """Control periods from ``fault`` to the safe state, counted on the bus (bustrace.py: SYNC frames from
+        the reference to the first all-zero command frames of every drive). Needs ``build_loopback(trace=True)``.
+
+        fault: "emcy" | "statusword" (drive ``joint``), "silence" (drive ``joint``), "heartbeat" (drive ``joint``,
+        reference its last heartbeat + the consumer timeout), "bus_error" (error frame), or "time" (watchdog,
+        e-stop: ``reference_time``, a time.time() stamp as the virtual bus uses). Frames before ``after``
+        (time.time()) are not references. None when the trace holds no reference or no safe state yet."""
+        if self.trace is None:
+            raise RuntimeError("safe_state_periods needs a bus trace: build_loopback(..., trace=True)")
+        frames = self.trace.frames()
+        br = self.bridge
+        node_id = br.drives[joint].node_id if joint is not None else 0
+        ref: int | float | None
+        if fault == "emcy":
+            ref = bustrace.emcy_reference(frames, node_id, after)
+        elif fault == "statusword":
+            k = next(i for i, t in enumerate(br.tpdos) if "statusword" in t.names)
+            layout = br.tpdos[k]
+            at = layout.index_of("statusword")
+            offset = sum(e.bits // 8 for e in layout.entries[:at])
+            ref = bustrace.statusword_fault_reference(frames, layout.cob_id(node_id), offset, after)
+        elif fault == "silence":
+            ref = bustrace.silence_reference(frames, [t.cob_id(node_id) for t in br.tpdos])
+        elif fault == "heartbeat":
+            ref = bustrace.heartbeat_loss_reference(frames, node_id, br.config.heartbeat_timeout)
+        elif fault == "bus_error":
+            ref = bustrace.error_frame_reference(frames, after)
+        elif fault == "time":
+            if reference_time is None:
+                raise ValueError("fault 'time' needs reference_time")
+            ref = float(reference_time)
+        else:
+            raise ValueError(f"unknown fault kind {fault!r}")
+        if ref is None:
+            return None
+        return bustrace.periods_to_safe(frames, ref, [br.rpdo.cob_id(d.node_id) for d in br.drives],
+                                        br.rpdo_torque)
 
 
 def build_loopback(config: BridgeConfig | None = None, safety: LastHopSafety | None = None,
                    plant: Plant | None = None, start: bool = True, run: bool = True, channel: str | None = None,
-                   log=lambda s: None, **callbacks) -> Loopback:
-    """Emulator + bridge on a fresh virtual channel; ``start`` runs the start-up, ``run`` starts the cycle."""
+                   log=lambda s: None, trace: bool = False, **callbacks) -> Loopback:
+    """Emulator + bridge on a fresh virtual channel; ``start`` runs the start-up, ``run`` starts the cycle;
+    ``trace`` records every frame on the channel (``Loopback.trace``, ``Loopback.safe_state_periods``)."""
     config = config or default_config()
     channel = channel or f"exo-{uuid.uuid4().hex[:8]}"
+    bus_trace = can.Bus(interface="virtual", channel=channel) if trace else None   # first: sees each frame first
     bus_emu = can.Bus(interface="virtual", channel=channel)
     bus_bridge = can.Bus(interface="virtual", channel=channel)
     drives = [(JOINT_NAMES.index(d.joint), d.node_id, d.units) for d in config.drives]
     emu = DriveNetworkEmulator(bus_emu, drives, config.drive_eds, plant or JointInertiaPlant(), rate=config.rate,
                                hub_node_id=config.hub_node_id, hub_eds=config.hub_eds).start()
     bridge = CanBridge(bus_bridge, config, safety or default_safety(), log=log, **callbacks)
-    lb = Loopback(bridge, emu, None, [bus_bridge, bus_emu])
+    lb = Loopback(bridge, emu, None, [bus_bridge, bus_emu] + ([bus_trace] if bus_trace else []),
+                  BusTrace(bus_trace) if bus_trace else None)
     try:
         if start:
             bridge.start()

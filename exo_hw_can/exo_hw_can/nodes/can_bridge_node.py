@@ -92,8 +92,10 @@ class CanBridgeNode(Node):
         hb = d("heartbeat_period", 0.05, "[s] producer heartbeat time written to 0x1017", lo=0.001, hi=10.0,
                read_only=True)
         hb_to = d("heartbeat_timeout", 0.15, "[s] heartbeat consumer time", lo=0.002, hi=30.0, read_only=True)
-        missed = d("max_missed_cycles", 2, "SYNCs in a row a node may leave unanswered before it counts as lost",
-                   lo=1, hi=100, read_only=True)
+        missed = d("max_missed_cycles", 2, "SYNCs in a row a node may leave unanswered (while other nodes answer "
+                   "them) before it counts as lost", lo=1, hi=100, read_only=True)
+        stalled = d("max_stalled_cycles", 10, "SYNCs in a row no node answers (bus or receive path stalled) before "
+                    "all drives count as lost", lo=1, hi=1000, read_only=True)
         wait = d("response_wait", 0.5, "[periods] longest wait of a tick for late answers", lo=0.0, hi=0.9,
                  read_only=True)
         ceiling = d("bus_load_ceiling", 0.8, "refuse a configuration above this bus load", lo=0.05, hi=1.0,
@@ -125,6 +127,7 @@ class CanBridgeNode(Node):
                 hub_eds=hub_eds or _eds_default("exo_sensor_hub.eds"),
                 hub_tpdos=tuple(t for t in (tuple(hub1), tuple(hub2)) if t), hub_every=int(hub_every),
                 hub_scales=scales, heartbeat_period=hb, heartbeat_timeout=hb_to, max_missed_cycles=int(missed),
+                max_stalled_cycles=int(stalled),
                 response_wait=wait, bus_load_ceiling=ceiling)
             safety = LastHopSafety(SafetyConfig(JointLimits(tl, pl, vl, damping), timeout, qs_delay))
         except ValueError as exc:
