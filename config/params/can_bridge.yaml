@@ -28,7 +28,8 @@ can_bridge:
     hub_every: 2                    # hub TPDOs every 2nd SYNC (keeps 500 Hz under the ceiling)
     heartbeat_period: 0.05          # [s] producer heartbeat (0x1017) of every node
     heartbeat_timeout: 0.15         # [s] consumer: no heartbeat for this long -> fault
-    max_missed_cycles: 2            # SYNCs in a row without the PDO answer -> node lost
+    max_missed_cycles: 2            # SYNCs in a row a drive leaves unanswered while another drive answers -> lost
+    max_stalled_cycles: 10          # SYNCs in a row no drive answers (bus / receive path stalled) -> all lost
     response_wait: 0.5              # [periods] a tick waits this long at most for late answers
     bus_load_ceiling: 0.8
     torque_limit: [80.0, 80.0, 80.0, 80.0]     # [Nm] (WECC §1.1 peak)

@@ -113,8 +113,8 @@ class BridgeConfig:
             raise ValueError(f"cycle rate must be in (0, 10000] Hz, got {self.rate}")
         if self.heartbeat_timeout <= self.heartbeat_period:
             raise ValueError("heartbeat_timeout must exceed heartbeat_period")
-        if self.max_missed_cycles < 1 or self.max_stalled_cycles < self.max_missed_cycles:
-            raise ValueError("need 1 <= max_missed_cycles <= max_stalled_cycles")
+        if self.max_missed_cycles < 1 or self.max_stalled_cycles < 1:
+            raise ValueError("max_missed_cycles and max_stalled_cycles must be >= 1")
         if not 1 <= self.hub_every <= 240:
             raise ValueError("hub_every must be 1..240")
 
@@ -489,7 +489,7 @@ class CanBridge:
         observed = any(d.armed and not d.lost and d.got == d.full_mask for d in self.drives)
         waiting = [d for d in self.drives if d.armed and not d.lost]
         self.stalled_cycles = 0 if observed or not waiting else self.stalled_cycles + 1
-        if self.stalled_cycles >= c.max_stalled_cycles:
+        if self.stalled_cycles >= max(c.max_stalled_cycles, c.max_missed_cycles):   # never below the tolerance
             for d in waiting:
                 d.lost = True
                 d.faulted = True
