@@ -208,9 +208,6 @@ def test_cuffs_energy_is_conserved_without_damping_and_decays_with_it():
     assert e[-1] < 0.5 * e0
 
 
-@pytest.mark.xfail(strict=True, reason="ExoSim accepts cuffs configurations whose explicit human/cuff step is "
-                   "unstable (the check in _setup_parameters bounds only the stiffness, not the damping or the "
-                   "exo's side); they blow up within ~25 ticks. Fix: see the report of the cuffs-tests session.")
 @pytest.mark.parametrize("override", [dict(human_joint_damping=[200.0] * 4), dict(cuff_damping=[200.0] * 5),
                                       dict(human_segment_inertia=[2.0, 0.1, 0.05, 0.1, 0.05])],
                          ids=["human_damping_200", "cuff_damping_200", "light_segments"])
@@ -318,10 +315,6 @@ def test_energy_counts_links_rotors_and_transmission_springs():
     assert e.min() > 0.5 * e[0]
 
 
-@pytest.mark.xfail(strict=True, reason="the linearly implicit transmission spring (h²k in the link armature, the "
-                   "rotor's own implicit spring) damps the drive resonance numerically (zeta ~ w h / 2, ~0.16 at "
-                   "1 kHz against the default physical 0.3): 6 % of the energy is lost in 0.5 s with d = 0 and no "
-                   "friction. See the report of the cuffs-tests session.")
 def test_compliant_transmission_energy_is_conserved_without_damping_or_friction():
     """Links + rotors + transmission springs, free flight without gravity, friction or damping: the total stays
     within 1 % of its start over 1 s at the default 1 kHz internal rate."""

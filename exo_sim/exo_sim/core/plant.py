@@ -185,10 +185,6 @@ class ExoSim:
         if self.passive:
             self.K_impl[[4, 6]] = c.passive_knee_stiffness
             self.B_impl[[4, 6]] = c.passive_knee_damping
-        if self.compliant:
-            # the link side treats the transmission spring implicitly with respect to its own motion
-            self.K_impl[3:] += c.transmission_stiffness
-            self.B_impl[3:] += c.transmission_damping
         self.arm_phys = np.zeros(7)
         if not self.compliant:
             self.arm_phys[3:] = self.G
@@ -242,15 +238,59 @@ class ExoSim:
             self.Kc = np.asarray(c.cuff_stiffness, float)
             self.Dc = np.asarray(c.cuff_damping, float)
             self.Ih = np.asarray(c.human_segment_inertia, float)
-            # explicit coupling: check the stiffest cuff mode is well resolved (symplectic Euler needs w h < 2)
-            w = math.sqrt(float(np.max((self.Kc + np.abs(_A_INV.T @ self.Kh)) / self.Ih)))
-            if w * h > 0.5:
-                raise ValueError(f"cuffs: stiffness/inertia too stiff for the internal step (w h = {w * h:.2f} > "
-                                 f"0.5): raise internal_rate or human_segment_inertia")
+            self._check_cuff_step()
         if self.compliant:
             k = c.transmission_stiffness
             if math.sqrt(k / max(self.G, 1e-6)) * h > 0.5:
                 raise ValueError("compliant transmission too stiff for the internal step: raise internal_rate")
+            # the spring is explicit (symplectic Euler, no numerical damping of the drive resonance): the links'
+            # fastest mode against it, at the reference's start pose with the base free, must stay below w h = 2
+            data = self.model.createData()
+            saved = self.model.armature.copy()
+            self.model.armature = self.arm_phys.copy()
+            try:
+                M = pin.crba(self.model, data, self.gait.sample(0.0).q)
+            finally:
+                self.model.armature = saved
+            M = np.triu(M) + np.triu(M, 1).T
+            Me = M[3:, 3:] - M[3:, :3] @ np.linalg.solve(M[:3, :3], M[:3, 3:])
+            w = math.sqrt(k * float(np.linalg.eigvalsh(np.linalg.inv(Me)).max()))
+            if w * h > 2.0:
+                raise ValueError(f"compliant transmission too stiff for the internal step (link mode w h = "
+                                 f"{w * h:.2f} > 2): raise internal_rate or lower transmission_stiffness")
+
+    def _check_cuff_step(self, margin: float = 1.2) -> None:
+        """The cuffs are explicit on both sides (symplectic Euler): the person's impedance K_h, B_h (through the
+        joint-to-segment map A), the cuff springs K_c and dampers D_c, and the exo's rotational inertia (flight
+        model at the reference's start pose, base translation free, physical armature). Their linear step
+        [x; v] -> [x⁺; v⁺], v⁺ = v − h M⁻¹ (K x + D v), x⁺ = x + h v⁺, must be stable (spectral radius <= 1) at
+        ``margin`` times the internal step, or the configuration is refused: a stiffness-only bound let damping
+        or light segments that are inside their ranges blow up within tens of ticks."""
+        model = self.model
+        data = model.createData()
+        saved = model.armature.copy()
+        model.armature = self.arm_phys.copy()
+        try:
+            M = pin.crba(model, data, self.gait.sample(0.0).q)
+        finally:
+            model.armature = saved
+        M = np.triu(M) + np.triu(M, 1).T
+        Me = M[2:, 2:] - M[2:, :2] @ np.linalg.solve(M[:2, :2], M[:2, 2:])   # base translation free
+        Kc, Dc = np.diag(self.Kc), np.diag(self.Dc)
+        Kp = _A_INV.T @ np.diag(self.Kh) @ _A_INV + Kc        # on the person's segment angles
+        Dp = _A_INV.T @ np.diag(self.Bh) @ _A_INV + Dc
+        Z = np.zeros((5, 5))
+        Mt = np.block([[Me, Z], [Z, np.diag(self.Ih)]])
+        K = np.block([[_A.T @ Kc @ _A, -_A.T @ Kc], [-Kc @ _A, Kp]])
+        D = np.block([[_A.T @ Dc @ _A, -_A.T @ Dc], [-Dc @ _A, Dp]])
+        hm = margin * self.h
+        MK, MD, eye = np.linalg.solve(Mt, K), np.linalg.solve(Mt, D), np.eye(10)
+        step = np.block([[eye - hm * hm * MK, hm * (eye - hm * MD)], [-hm * MK, eye - hm * MD]])
+        rho = float(np.abs(np.linalg.eigvals(step)).max())
+        if rho > 1.0 + 1e-9:
+            raise ValueError(f"cuffs: the explicit cuff/human step is unstable at the internal step (spectral radius "
+                             f"{rho:.3f} > 1 at {margin} h): raise internal_rate or human_segment_inertia, or lower "
+                             f"cuff_damping, cuff_stiffness or the human impedance")
 
     def _setup_model_feedforward(self) -> None:
         """The human's model-based feedforward over one reference cycle (``human_feedforward``), tabulated on the
@@ -726,9 +766,8 @@ class ExoSim:
             k_t, d_t = c.transmission_stiffness, c.transmission_damping
             tau_s = k_t * (self.qm - q[3:]) + d_t * (self.vm - v[3:])
             tau_f, slope = self._friction(self.vm)
-            # rotor: G v̇m = τ_m − τ_f − τ_s, spring and friction slope implicit in the rotor's own motion
-            den = self.G + h * (slope + d_t) + h * h * k_t
-            self.vm = self.vm + h * (tau_m - tau_f - tau_s - h * k_t * (self.vm - v[3:])) / den
+            # rotor: G v̇m = τ_m − τ_f − τ_s; friction slope implicit in its own motion, spring explicit (symplectic)
+            self.vm = self.vm + h * (tau_m - tau_f - tau_s) / (self.G + h * slope)
             self.qm = self.qm + h * self.vm
             f[3:] += tau_s
             tau_link = tau_s
@@ -743,10 +782,6 @@ class ExoSim:
         nle = pin.nonLinearEffects(model, data, q, v)
         minv = pin.computeMinverse(model, data, q)
         rhs = f - nle - h * self.K_impl * v
-        if self.compliant:
-            # spring torque at the end of the step: k (qm + h vm - q - h v+); the -h k v+ part is implicit (K_impl),
-            # the rotor's own advance h k vm is added here
-            rhs[3:] += h * self.config.transmission_stiffness * self.vm
         v_free = v + h * (minv @ rhs)
         v_new = self._contacts(q, v_free, minv, acc_grf)
         if not self.compliant:
