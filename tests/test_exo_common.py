@@ -70,3 +70,41 @@ def test_sensor_sample_stance_coordinates_and_finiteness():
     bad = SensorSample(t=0.0, q=np.array([0.1, np.nan, 0, 0]), qd=np.zeros(4), tau_joint=np.zeros(4),
                        pitch=0.0, pitch_rate=0.0)
     assert not bad.is_finite()
+
+
+def test_latest_input_gives_the_message_of_a_requested_stamp_or_says_why():
+    from exo_common.sensor_io import LatestInput
+
+    inp = LatestInput(depth=4)
+    assert inp.get("imu", 0.0, 0.05) == (None, "no imu received")
+    for k in range(6):
+        inp.set(0.003 * k, ("bad sample" if k == 2 else k))
+    assert inp.get("imu", 0.015, 0.05) == (5, "")                  # latest
+    assert inp.get("imu", 0.015, 0.05, at=0.009) == (3, "")        # exact: that stamp, not the latest
+    assert inp.get("imu", 0.015, 0.05, at=0.006) == (None, "bad sample")
+    assert not inp.has(0.003) and inp.has(0.012)                  # only the last 4 are kept
+    assert inp.get("imu", 0.5, 0.05)[1].startswith("imu stale")
+
+
+def test_lockstep_gate_waits_for_inputs_in_order_and_releases_late_ones():
+    from exo_common.sensor_io import LockstepGate
+
+    have: set[float] = set()
+    gate = LockstepGate(max_wait=0.5)
+
+    def missing(t, t_prev):
+        if t not in have:
+            return "imu"
+        return "" if t_prev is None or ("est", t_prev) in have else "interaction_torque"
+
+    assert gate.push("s0", 0.0, now=0.0)
+    assert not gate.push("s0 again", 0.0, now=0.001)              # a re-sent sample is not a second tick
+    assert gate.pop(0.01, missing) == []                          # imu of sample 0 not there yet
+    have.add(0.0)
+    assert gate.pop(0.02, missing) == [("s0", 0.0, None, False)]
+    gate.push("s1", 0.003, now=0.03)
+    gate.push("s2", 0.006, now=0.04)
+    have.update({0.003, 0.006, ("est", 0.0)})
+    assert gate.pop(0.05, missing) == [("s1", 0.003, 0.0, False)]  # s2 waits for the estimate of s1, in order
+    assert gate.pop(0.6, missing) == [("s2", 0.006, 0.003, True)]  # never came: released late, counted
+    assert gate.late == {"interaction_torque": 1} and "interaction_torque 1" in gate.summary()

@@ -45,6 +45,7 @@ launch:
       param:
         - {from: "$(find-pkg-share exo_config)/params/sim.yaml"}
         - {name: truth_subscribers, value: 1}   # start once the recorder listens: the bag has the whole trial
+        - {name: joint_states_subscribers, value: 2}   # and the admittance node (plus the recorder)
         - {name: human_mode, value: cuffs}
         - {name: control_rate, value: "$(var rate)"}
         - {name: sim_time_mode, value: true}

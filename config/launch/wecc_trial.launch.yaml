@@ -17,6 +17,9 @@ launch:
   - arg: {name: duration, default: "65.0", description: "simulated trial time [s] (the paper: about 65 s)"}
   - arg: {name: seed, default: "0", description: "simulator seed (same seed as a batch trial: comparable)"}
   - arg: {name: sim_time, default: "true", description: "simulated time with /clock and lockstep (false: wall time)"}
+  # lockstep: each node waits for the inputs of its sample (exo_common.sensor_io.LockstepGate), as the batch mode
+  - let: {name: input_sync, value: exact, if: "$(var sim_time)"}
+  - let: {name: input_sync, value: latest, unless: "$(var sim_time)"}
   - node:
       pkg: exo_sim
       exec: sim_node
@@ -25,17 +28,24 @@ launch:
       param:
         - {from: "$(find-pkg-share exo_config)/params/sim.yaml"}
         - {name: truth_subscribers, value: 1}   # start once the recorder listens: the bag has the whole trial
+        - {name: joint_states_subscribers, value: 4}  # + estimator, renderer, controller: lockstep from t = 0
+        - {name: foot_force_subscribers, value: 3}    # gait_state_node, estimator, recorder
+        - {name: start_delay, value: 1.5}   # [s wall] let discovery finish, so the bag has the whole trial
+        - {name: start_wait, value: 30.0}   # [s wall] re-send the first sample while the graph connects
         - {name: duration, value: "$(var duration)"}
         - {name: seed, value: "$(var seed)"}
         - {name: drives_enabled, value: "$(var drives_enabled)"}
         - {name: sim_time_mode, value: "$(var sim_time)"}
         - {name: lockstep, value: "$(var sim_time)"}
+        - {name: lockstep_timeout, value: 2.0}   # longer than the nodes' sync_max_wait (0.5 s): the sim never
+                                                 # steps ahead of a graph that waits for its inputs
   - node:
       pkg: exo_estimation
       exec: gait_state_node
       name: gait_state_node
       param:
         - {from: "$(find-pkg-share exo_config)/params/gait_state.yaml"}
+        - {name: input_sync, value: "$(var input_sync)"}
         - {name: use_sim_time, value: "$(var sim_time)"}
   - node:
       pkg: exo_estimation
@@ -43,6 +53,7 @@ launch:
       name: estimator_node
       param:
         - {from: "$(find-pkg-share exo_config)/params/estimator.yaml"}
+        - {name: input_sync, value: "$(var input_sync)"}
         - {name: mode, value: "$(var estimator_mode)"}
         - {name: use_sim_time, value: "$(var sim_time)"}
   - node:
@@ -51,6 +62,7 @@ launch:
       name: haptic_renderer_node
       param:
         - {from: "$(find-pkg-share exo_config)/params/haptic_renderer.yaml"}
+        - {name: input_sync, value: "$(var input_sync)"}
         - {name: mode, value: "$(var mode)"}
         - {name: use_sim_time, value: "$(var sim_time)"}
   - node:
@@ -59,6 +71,7 @@ launch:
       name: "$(var controller)_node"
       param:
         - {from: "$(find-pkg-share exo_config)/params/$(var controller).yaml"}
+        - {name: input_sync, value: "$(var input_sync)"}
         - {name: use_sim_time, value: "$(var sim_time)"}
   - node:
       pkg: exo_tools

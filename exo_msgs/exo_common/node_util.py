@@ -20,6 +20,11 @@ from rclpy.task import Future
 SENSOR_QOS: QoSProfile = QoSProfile(depth=1, reliability=qos_profile_sensor_data.reliability,
                                     history=qos_profile_sensor_data.history,
                                     durability=qos_profile_sensor_data.durability)
+#: sensor data in simulated-time lockstep (``input_sync: exact``): best effort, but queued, so that a node that waits
+#: for the inputs of one sample (exo_common.sensor_io.LockstepGate) loses none of the next samples meanwhile.
+LOCKSTEP_QOS: QoSProfile = QoSProfile(depth=16, reliability=qos_profile_sensor_data.reliability,
+                                      history=qos_profile_sensor_data.history,
+                                      durability=qos_profile_sensor_data.durability)
 #: commands: reliable, depth 1 (a stale command is worse than a lost one; the watchdog handles loss).
 COMMAND_QOS: QoSProfile = QoSProfile(depth=1)
 

@@ -8,6 +8,7 @@ Builders make the messages the simulator and the CAN bridge publish, so both spe
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -97,14 +98,16 @@ def wrench_msg(stamp, force_xy, frame_id: str) -> WrenchStamped:
 
 class LatestInput:
     """The latest message of one input of a node: its stamp and value, or why it is unusable (stale or bad data
-    is reported by :meth:`get`, never returned as a value)."""
+    is reported by :meth:`get`, never returned as a value). The last ``depth`` messages are kept too, so that a
+    node in ``input_sync: exact`` (lockstep) takes the one with the stamp it needs (see :class:`LockstepGate`)."""
 
-    __slots__ = ("stamp", "value", "error")
+    __slots__ = ("stamp", "value", "error", "_history")
 
-    def __init__(self) -> None:
+    def __init__(self, depth: int = 16) -> None:
         self.stamp: float | None = None
         self.value = None
         self.error = ""
+        self._history: deque = deque(maxlen=depth)
 
     def set(self, stamp: float, parsed) -> None:
         """Store a parser's result: the value, or the string saying why the message is unusable."""
@@ -113,9 +116,19 @@ class LatestInput:
             self.value, self.error = None, parsed
         else:
             self.value, self.error = parsed, ""
+        self._history.append((stamp, self.value, self.error))
 
-    def get(self, what: str, t: float, timeout: float) -> tuple[object, str]:
-        """(value, "") when fresh relative to ``t`` within ``timeout`` s, else (None, why)."""
+    def has(self, stamp: float) -> bool:
+        """True when a message stamped ``stamp`` (to 1 µs) is among the kept ones."""
+        return any(abs(s - stamp) < _SAME_STAMP for s, _, _ in self._history)
+
+    def get(self, what: str, t: float, timeout: float, at: float | None = None) -> tuple[object, str]:
+        """(value, "") when fresh relative to ``t`` within ``timeout`` s, else (None, why). With ``at``: the message
+        stamped ``at`` (exact input sync), or the latest one when it never arrived."""
+        if at is not None:
+            for s, value, error in reversed(self._history):
+                if abs(s - at) < _SAME_STAMP:
+                    return (None, error) if error else (value, "")
         if self.stamp is None:
             return None, f"no {what} received"
         if self.error:
@@ -124,3 +137,65 @@ class LatestInput:
         if not math.isfinite(age) or abs(age) > timeout:
             return None, f"{what} stale ({age * 1e3:.0f} ms vs joint_states)"
         return self.value, ""
+
+
+_SAME_STAMP = 1e-6   # [s] stamps are sample times of the same clock: equal when within 1 µs
+
+
+class LockstepGate:
+    """Input synchronisation of a node that ticks on joint_states, for ``input_sync: exact``.
+
+    In simulated-time lockstep the simulator waits for the command of sample k before it steps, so a node can
+    afford to wait for its other inputs instead of taking whatever arrived last: the sensor topics of the same
+    sample (stamp t_k) and what the upstream nodes computed from the previous sample (stamp t_{k-1}, one hop of
+    latency, as the batch pipeline ``exo_control.core.pipeline`` models it). Then the node graph computes the same
+    numbers as the batch mode, whatever order DDS delivers the topics in. A tick waits at most ``max_wait`` s of
+    wall time (an input that never comes, e.g. a lost sample), the first one ``first_wait`` s (discovery); then it
+    runs on the latest inputs (``late``).
+
+    ``push(item, t, now)`` queues a joint_states sample; ``pop(now, missing)`` returns, in order, the queued
+    ``(item, t, t_prev, late)`` whose inputs are complete (``missing(t, t_prev)`` names the first input not yet
+    there, or returns "") or whose wait has expired; ``t_prev`` is the stamp of the sample ticked before (None
+    for the first). ``late`` counts the expired waits per missing input."""
+
+    def __init__(self, max_wait: float, first_wait: float = 30.0) -> None:
+        self.max_wait = float(max_wait)
+        self.first_wait = float(first_wait)   # the first sample also waits for the upstream nodes to connect
+        self._queue: deque = deque()
+        self.prev_stamp: float | None = None
+        self.late: dict[str, int] = {}
+        self._last_pushed: float | None = None
+        self.last_late: tuple[str, float, float | None, float] | None = None
+
+    def push(self, item, t: float, now: float) -> bool:
+        """Queue a sample; False (not queued) for a repeat of the last pushed stamp (the simulator re-sends its
+        first sample until a command answers it: the node must not tick twice on one sample)."""
+        if self._last_pushed is not None and abs(t - self._last_pushed) < _SAME_STAMP:
+            return False
+        self._last_pushed = t
+        self._queue.append((item, t, now))
+        return True
+
+    def pop(self, now: float, missing) -> list[tuple]:
+        out = []
+        while self._queue:
+            item, t, since = self._queue[0]
+            what = missing(t, self.prev_stamp)
+            if what and now - since < (self.max_wait if self.prev_stamp is not None else self.first_wait):
+                break
+            self._queue.popleft()
+            if what:
+                self.late[what] = self.late.get(what, 0) + 1
+                self.last_late = (what, t, self.prev_stamp, now - since)
+            out.append((item, t, self.prev_stamp, bool(what)))
+            self.prev_stamp = t
+        return out
+
+    def summary(self) -> str:
+        """'0', or the late ticks per missing input, e.g. 'gait_state 3, imu 1'."""
+        if not self.late:
+            return "0"
+        what, t, t_prev, waited = self.last_late
+        return ", ".join(f"{k} {v}" for k, v in sorted(self.late.items())) + \
+            f" (last: {what} for the sample at {t:.3f} s, previous {t_prev if t_prev is None else round(t_prev, 3)}" \
+            f", after {waited:.2f} s)"

@@ -15,9 +15,10 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare, run_node
+from exo_common.node_util import COMMAND_QOS, LOCKSTEP_QOS, SENSOR_QOS, ParameterError, declare, run_node
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput
+from exo_common.sensor_io import LatestInput, LockstepGate
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -64,6 +65,14 @@ class HapticRendererNode(Node):
         self.stale_timeout = declare(self, "stale_timeout", 0.05, "[s] gait_state older than this is stale",
                                      lo=1e-3, hi=10.0, read_only=True)
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0)
+        sync = declare(self, "input_sync", "latest", "latest: the latest gait state (wall-clock graphs, hardware); "
+                       "exact: wait for the gait state of the previous sample (simulated-time lockstep: the graph "
+                       "then matches the batch mode)", choices=("latest", "exact"), read_only=True)
+        max_wait = declare(self, "sync_max_wait", 0.5, "[s] wall time an exact-sync sample waits for its gait state "
+                           "before it runs on the latest one", lo=1e-3, hi=10.0, read_only=True)
+        self._gate = LockstepGate(max_wait) if sync == "exact" else None
+        self._qos = LOCKSTEP_QOS if self._gate is not None else SENSOR_QOS
+        self._last_msg = None
         self._gait = LatestInput()
         self.ticks = 0
         self.bad_ticks = 0
@@ -72,25 +81,53 @@ class HapticRendererNode(Node):
         self._compute_max = 0.0
         self.pub = self.create_publisher(InteractionTorque, "interaction_torque_desired", COMMAND_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.create_subscription(JointState, "joint_states", self._on_joint_states, SENSOR_QOS)
-        self.create_subscription(GaitState, "gait_state", self._on_gait, SENSOR_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_joint_states, self._qos)
+        self.create_subscription(GaitState, "gait_state", self._on_gait, self._qos)
         self.create_timer(float(period), self._publish_diagnostics)
-        self.get_logger().info(f"haptic renderer ready ({self.renderer.params.mode})")
+        if self._gate is not None:   # releases samples whose wait expired, also while the simulated clock stands still
+            self.create_timer(0.02, self._release, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"haptic renderer ready ({self.renderer.params.mode}, input sync {sync})")
 
     def _on_gait(self, msg: GaitState) -> None:
         self._gait.set(stamp_seconds(msg.header.stamp), gait_view(msg))
+        self._release()
+
+    def _release(self) -> None:
+        if self._gate is None:
+            return
+        def missing(t: float, t_prev: float | None) -> str:
+            # the first sample: rendered once the gait-state machine has delivered its state of it (connected)
+            return "" if self._gait.has(t if t_prev is None else t_prev) else "gait_state"
+
+        for msg, t, t_prev, _late in self._gate.pop(time.monotonic(), missing):
+            self._tick(msg, t, t_prev)
 
     def _on_joint_states(self, msg: JointState) -> None:
-        t0 = time.perf_counter()
         t = stamp_seconds(msg.header.stamp)
+        if self._gate is None:
+            self._tick(msg, t, None)
+        elif self._gate.push(msg, t, time.monotonic()):
+            self._release()
+        elif self._last_msg is not None and self._gate.prev_stamp == t:
+            self.pub.publish(self._last_msg)   # a re-sent sample: the same output again (heals a lost first one)
+
+    def _tick(self, msg: JointState, t: float, t_prev: float | None) -> None:
+        t0 = time.perf_counter()
         js = joint_state_arrays(msg)
-        gait, why = (None, js) if isinstance(js, str) else self._gait.get("gait_state", t, self.stale_timeout)
+        at = t_prev if self._gate is not None else None
+        if isinstance(js, str):
+            gait, why = None, js
+        elif self._gate is not None and t_prev is None:   # as the batch pipeline: no gait state before the first
+            gait, why = None, "first sample: no gait state yet"
+        else:
+            gait, why = self._gait.get("gait_state", t, self.stale_timeout, at=at)
         state = 0 if gait is None else gait.state
         if not why:
             q, qd, _ = js
             tau = self.renderer.update(t, SensorSample(t, q, qd, _ZERO4, 0.0, 0.0), gait)
             why = "" if self.renderer.valid else self.renderer.reason
-        self.pub.publish(interaction_msg(tau if not why else _ZERO5, not why, state, msg.header.stamp))
+        self._last_msg = interaction_msg(tau if not why else _ZERO5, not why, state, msg.header.stamp)
+        self.pub.publish(self._last_msg)
         self._compute_max = max(self._compute_max, time.perf_counter() - t0)
         self.ticks += 1
         bad = bool(why)
@@ -106,6 +143,7 @@ class HapticRendererNode(Node):
         bad = self._was_bad if why is None else bool(why)
         message = f"bad input, tau* invalid: {why or self.last_reason}" if bad else "ok"
         values = {"mode": self.renderer.params.mode, "ticks": self.ticks, "bad_input_ticks": self.bad_ticks,
+                  "sync_late_ticks": self._gate.summary() if self._gate is not None else "off",
                   "last_reason": self.last_reason, "compute_us_max": f"{self._compute_max * 1e6:.0f}"}
         self.diag_pub.publish(diagnostics_msg(stamp or self.get_clock().now().to_msg(),
                                               f"{self.get_name()}: haptic renderer", LEVEL_ERROR if bad else LEVEL_OK,

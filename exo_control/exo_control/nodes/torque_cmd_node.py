@@ -6,8 +6,11 @@ Topics (defaults; remap freely): subscribes ``joint_states``, ``imu``, ``gait_st
 launch argument) picks the one that drives the exoskeleton.
 
 Timing: the control tick is the joint_states callback (event-driven, no timer hop); the command carries the
-sample's stamp. The other inputs are the latest received; their stamps must be within ``stale_timeout`` of the
-joint_states stamp (the estimate of the same sample arrives one hop later, so it is normally one tick old).
+sample's stamp. With ``input_sync: latest`` (default, wall-clock graphs and the hardware) the other inputs are the
+latest received; their stamps must be within ``stale_timeout`` of the joint_states stamp (the estimate of the same
+sample arrives one hop later, so it is normally one tick old). With ``input_sync: exact`` (simulated-time lockstep)
+the tick waits for the imu of the same sample and the gait state, estimate and desired torque of the previous one
+(exo_common.sensor_io.LockstepGate), so the graph computes what the batch pipeline computes.
 
 Bad input (NaN/inf, wrong joint names, missing/invalid gait state or estimate, stale inputs): the node publishes
 an explicit ZERO torque command for that sample, stamped like any other, and reports why on ``diagnostics``
@@ -27,9 +30,10 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare
+from exo_common.node_util import COMMAND_QOS, LOCKSTEP_QOS, SENSOR_QOS, ParameterError, declare
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput
+from exo_common.sensor_io import LatestInput, LockstepGate
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -115,6 +119,15 @@ class ControllerNode(Node):
                                    "take tau*_int from interaction_torque_desired (false: tau*_int = 0, "
                                    "transparency without a haptic_renderer_node)", read_only=True)
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0)
+        sync = declare(self, "input_sync", "latest", "latest: tick on the latest inputs (wall-clock graphs, hardware); "
+                       "exact: wait for the imu of the same sample and the gait state / estimates of the previous "
+                       "one (simulated-time lockstep: the graph then matches the batch mode)",
+                       choices=("latest", "exact"), read_only=True)
+        max_wait = declare(self, "sync_max_wait", 0.5, "[s] wall time an exact-sync tick waits for its inputs before "
+                           "it runs on the latest ones (counted as late)", lo=1e-3, hi=10.0, read_only=True)
+        self._gate = LockstepGate(max_wait) if sync == "exact" and self.needs_estimate else None
+        self._qos = LOCKSTEP_QOS if self._gate is not None else SENSOR_QOS
+        self._last_msg: JointTorqueCommand | None = None
         self.core = self.make_core()
         self._imu, self._gait, self._tau, self._des = LatestInput(), LatestInput(), LatestInput(), LatestInput()
         self.ticks = 0
@@ -126,15 +139,18 @@ class ControllerNode(Node):
         self._iters = deque(maxlen=2000)
         self.pub = self.create_publisher(JointTorqueCommand, "joint_torque_cmd", COMMAND_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
-        self.create_subscription(JointState, "joint_states", self._on_joint_states, SENSOR_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_joint_states, self._qos)
         if self.needs_estimate:
-            self.create_subscription(Imu, "imu", self._on_imu, SENSOR_QOS)
-            self.create_subscription(GaitState, "gait_state", self._on_gait, SENSOR_QOS)
-            self.create_subscription(InteractionTorque, "interaction_torque", self._on_tau, SENSOR_QOS)
+            self.create_subscription(Imu, "imu", self._on_imu, self._qos)
+            self.create_subscription(GaitState, "gait_state", self._on_gait, self._qos)
+            self.create_subscription(InteractionTorque, "interaction_torque", self._on_tau, self._qos)
             if self.use_desired:
-                self.create_subscription(InteractionTorque, "interaction_torque_desired", self._on_des, SENSOR_QOS)
+                self.create_subscription(InteractionTorque, "interaction_torque_desired", self._on_des, self._qos)
         self.create_timer(float(period), self._publish_diagnostics)
-        self.get_logger().info(f"{self.controller_name} controller ready: joint_states -> joint_torque_cmd")
+        if self._gate is not None:   # releases ticks whose wait expired, also while the simulated clock stands still
+            self.create_timer(0.02, self._release, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(f"{self.controller_name} controller ready: joint_states -> joint_torque_cmd "
+                               f"(input sync {sync})")
 
     def make_core(self) -> Any:
         raise NotImplementedError
@@ -142,45 +158,83 @@ class ControllerNode(Node):
     # -- inputs ------------------------------------------------------------------------------------------------
     def _on_imu(self, msg: Imu) -> None:
         self._imu.set(stamp_seconds(msg.header.stamp), imu_pitch(msg))
+        self._release()
 
     def _on_gait(self, msg: GaitState) -> None:
         self._gait.set(stamp_seconds(msg.header.stamp), gait_view(msg))
+        self._release()
 
     def _on_tau(self, msg: InteractionTorque) -> None:
         self._tau.set(stamp_seconds(msg.header.stamp), interaction_array(msg, "interaction_torque"))
+        self._release()
 
     def _on_des(self, msg: InteractionTorque) -> None:
         self._des.set(stamp_seconds(msg.header.stamp), interaction_array(msg, "interaction_torque_desired"))
+        self._release()
+
+    # -- exact input sync (lockstep) -----------------------------------------------------------------------------
+    def _missing(self, t: float, t_prev: float | None) -> str:
+        if not self._imu.has(t):
+            return "imu"
+        if t_prev is None:   # the first sample: answered once every upstream node has delivered its output of it
+            t_prev = t
+        if not self._gait.has(t_prev):
+            return "gait_state"
+        if not self._tau.has(t_prev):
+            return "interaction_torque"
+        if self.use_desired and not self._des.has(t_prev):
+            return "interaction_torque_desired"
+        return ""
+
+    def _release(self) -> None:
+        if self._gate is None:
+            return
+        for msg, t, t_prev, _late in self._gate.pop(time.monotonic(), self._missing):
+            self._tick(msg, t, t_prev)
 
     # -- the tick ----------------------------------------------------------------------------------------------
     def _on_joint_states(self, msg: JointState) -> None:
-        t0 = time.perf_counter()
         t = stamp_seconds(msg.header.stamp)
-        cmd = self._compute_command(msg, t)
+        if self._gate is None:
+            self._tick(msg, t, None)
+        elif self._gate.push(msg, t, time.monotonic()):
+            self._release()
+        elif self._last_msg is not None and self._gate.prev_stamp == t:
+            self.pub.publish(self._last_msg)     # a re-sent sample: the same answer again, no second tick
+
+    def _tick(self, msg: JointState, t: float, t_prev: float | None) -> None:
+        t0 = time.perf_counter()
+        cmd = self._compute_command(msg, t, t_prev)
         out = cmd.torque if cmd.status != STATUS_INVALID else np.zeros(4)
-        self.pub.publish(command_msg(out, msg.header.stamp, self.controller_name))
+        self._last_msg = command_msg(out, msg.header.stamp, self.controller_name)
+        self.pub.publish(self._last_msg)
         self._compute.append(time.perf_counter() - t0)
         self._account(cmd, msg.header.stamp)
 
-    def _compute_command(self, msg: JointState, t: float) -> TorqueCommand:
+    def _compute_command(self, msg: JointState, t: float, t_prev: float | None = None) -> TorqueCommand:
+        """The command of one sample; in exact sync the imu stamped t and the other inputs stamped t_prev."""
+        exact = self._gate is not None
         js = joint_state_arrays(msg)
         if isinstance(js, str):
             return TorqueCommand(np.zeros(4), STATUS_INVALID, reason=js)
         q, qd, effort = js
         if not self.needs_estimate:   # no-drive: zero whatever the other inputs say
             return self.core.update(None, None, None, None)
-        imu, why = self._imu.get("imu", t, self.stale_timeout)
+        imu, why = self._imu.get("imu", t, self.stale_timeout, at=t if exact else None)
         if why:
             return TorqueCommand(np.zeros(4), STATUS_INVALID, reason=why)
         sample = SensorSample(t, q, qd, effort, imu[0], imu[1])
-        gait, why = self._gait.get("gait_state", t, self.stale_timeout)
+        if exact and t_prev is None:   # as the batch pipeline: nothing from upstream before the first sample
+            return TorqueCommand(np.zeros(4), STATUS_INVALID, reason="first sample: no gait state or estimate yet")
+        at = t_prev if exact else None
+        gait, why = self._gait.get("gait_state", t, self.stale_timeout, at=at)
         if not why:
-            tau_int, why = self._tau.get("interaction_torque", t, self.stale_timeout)
+            tau_int, why = self._tau.get("interaction_torque", t, self.stale_timeout, at=at)
             if why and gait.state == 0:   # FLIGHT: the estimator has no estimate; the core holds and decays
                 tau_int, why = None, ""
         if not why:
             if self.use_desired:
-                tau_des, why = self._des.get("interaction_torque_desired", t, self.stale_timeout)
+                tau_des, why = self._des.get("interaction_torque_desired", t, self.stale_timeout, at=at)
             else:
                 tau_des = np.zeros(5)
         if why:
@@ -218,6 +272,8 @@ class ControllerNode(Node):
             "compute_us_median": f"{np.median(comp):.0f}", "compute_us_p99": f"{np.percentile(comp, 99):.0f}",
         }
         values.update({f"status_{k}": v for k, v in sorted(self.status_counts.items())})
+        if self._gate is not None:
+            values["sync_late_ticks"] = self._gate.summary()
         counters = getattr(self.core, "counters", None)
         if counters is not None:
             values.update({"qp_ok": counters.ok, "qp_slack_fallback": counters.slack,

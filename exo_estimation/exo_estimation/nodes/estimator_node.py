@@ -24,10 +24,11 @@ import time
 from typing import Any
 
 import numpy as np
-from exo_common.node_util import SENSOR_QOS, ParameterError, declare, run_node
+from exo_common.node_util import LOCKSTEP_QOS, SENSOR_QOS, ParameterError, declare, run_node
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput
+from exo_common.sensor_io import LatestInput, LockstepGate
 from geometry_msgs.msg import WrenchStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -95,6 +96,15 @@ class EstimatorNode(Node):
                                  hi=100.0, read_only=True)
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0,
                          read_only=True)
+        sync = declare(self, "input_sync", "latest", "latest: estimate on the latest inputs (wall-clock graphs, "
+                       "hardware); exact: wait for the imu and foot forces of the same sample and the gait state of "
+                       "the previous one (simulated-time lockstep: the graph then matches the batch mode)",
+                       choices=("latest", "exact"), read_only=True)
+        max_wait = declare(self, "sync_max_wait", 0.5, "[s] wall time an exact-sync sample waits for its inputs "
+                           "before it is estimated on the latest ones", lo=1e-3, hi=10.0, read_only=True)
+        self._gate = LockstepGate(max_wait) if sync == "exact" else None
+        self._qos = LOCKSTEP_QOS if self._gate is not None else SENSOR_QOS
+        self._last_msg = None
         self.core = InteractionTorqueEstimator(self.model, self.params)
         self.health = Health(self, NODE_NAME, period)
         self.health.extra["mode"] = "simplified" if self.params.use_simplified else "whole_body"
@@ -102,56 +112,96 @@ class EstimatorNode(Node):
         self._last_js = time.monotonic()
         self._got_js = False
         self.pub = self.create_publisher(InteractionTorque, "interaction_torque", SENSOR_QOS)
-        self.create_subscription(JointState, "joint_states", self._on_joint_states, SENSOR_QOS)
-        self.create_subscription(Imu, "imu", self._on_imu, SENSOR_QOS)
-        self.create_subscription(GaitState, "gait_state", self._on_gait, SENSOR_QOS)
-        self.create_subscription(WrenchStamped, "foot_force/left", self._on_left, SENSOR_QOS)
-        self.create_subscription(WrenchStamped, "foot_force/right", self._on_right, SENSOR_QOS)
+        self.create_subscription(JointState, "joint_states", self._on_joint_states, self._qos)
+        self.create_subscription(Imu, "imu", self._on_imu, self._qos)
+        self.create_subscription(GaitState, "gait_state", self._on_gait, self._qos)
+        self.create_subscription(WrenchStamped, "foot_force/left", self._on_left, self._qos)
+        self.create_subscription(WrenchStamped, "foot_force/right", self._on_right, self._qos)
         self.create_timer(max(self.stale_timeout, 0.02), self._watchdog)
+        if self._gate is not None:   # releases samples whose wait expired, also while the simulated clock stands still
+            self.create_timer(0.02, self._release, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"estimator ready ({self.health.extra['mode']}, gamma_zero={self.params.gamma_zero}, "
                                f"lowpass {self.params.lowpass_hz} Hz): joint_states -> interaction_torque")
 
     # -- inputs ------------------------------------------------------------------------------------------------
     def _on_imu(self, msg: Imu) -> None:
         self._imu.set(stamp_seconds(msg.header.stamp), imu_pitch(msg))
+        self._release()
 
     def _on_gait(self, msg: GaitState) -> None:
         self._gait.set(stamp_seconds(msg.header.stamp), msg)
+        self._release()
 
     def _on_left(self, msg: WrenchStamped) -> None:
         self._left.set(stamp_seconds(msg.header.stamp), foot_force(msg, "left"))
+        self._release()
 
     def _on_right(self, msg: WrenchStamped) -> None:
         self._right.set(stamp_seconds(msg.header.stamp), foot_force(msg, "right"))
+        self._release()
+
+    # -- exact input sync (lockstep) -----------------------------------------------------------------------------
+    def _missing(self, t: float, t_prev: float | None) -> str:
+        if not self._imu.has(t):
+            return "imu"
+        if not self.params.gamma_zero:
+            if not self._left.has(t):
+                return "foot_force/left"
+            if not self._right.has(t):
+                return "foot_force/right"
+        # the first sample: estimated once the gait-state machine has delivered its state of it (connected)
+        return "" if self._gait.has(t if t_prev is None else t_prev) else "gait_state"
+
+    def _release(self) -> None:
+        if self._gate is None:
+            return
+        for msg, t, t_prev, _late in self._gate.pop(time.monotonic(), self._missing):
+            self._tick(msg, t, t_prev)
+        self.health.extra["sync_late_samples"] = self._gate.summary()
 
     # -- the tick ----------------------------------------------------------------------------------------------
     def _on_joint_states(self, msg: JointState) -> None:
-        t0 = time.perf_counter()
         self._last_js = time.monotonic()
         self._got_js = True
         t = stamp_seconds(msg.header.stamp)
-        est, state, why = self._estimate(msg, t)
-        self.pub.publish(interaction_msg(est, state, msg.header.stamp))
+        if self._gate is None:
+            self._tick(msg, t, None)
+        elif self._gate.push(msg, t, time.monotonic()):
+            self._release()
+        elif self._last_msg is not None and self._gate.prev_stamp == t:
+            self.pub.publish(self._last_msg)   # a re-sent sample: the same estimate again (heals a lost first one)
+
+    def _tick(self, msg: JointState, t: float, t_prev: float | None) -> None:
+        t0 = time.perf_counter()
+        est, state, why = self._estimate(msg, t, t_prev)
+        self._last_msg = interaction_msg(est, state, msg.header.stamp)
+        self.pub.publish(self._last_msg)
         self.health.compute.append(time.perf_counter() - t0)
         if why:
             self.health.bad(why)
         else:
             self.health.ok()
 
-    def _estimate(self, msg: JointState, t: float):
-        """(estimate or None, gait state, reason it is invalid or '')."""
-        gmsg, why = self._gait.get("gait_state", t, self.stale_timeout)
+    def _estimate(self, msg: JointState, t: float, t_prev: float | None = None):
+        """(estimate or None, gait state, reason it is invalid or ''); in exact sync the sensors stamped t and the
+        gait state stamped t_prev."""
+        now = t if self._gate is not None else None
+        if now is not None and t_prev is None:   # as the batch pipeline: no gait state before the first sample
+            gmsg, why = None, "first sample: no gait state yet"
+        else:
+            gmsg, why = self._gait.get("gait_state", t, self.stale_timeout,
+                                       at=t_prev if self._gate is not None else None)
         state = int(gmsg.state) if gmsg is not None else FLIGHT
         if not why:
             js = joint_state_arrays(msg)
             why = js if isinstance(js, str) else ""
         if not why:
-            imu, why = self._imu.get("imu", t, self.stale_timeout)
+            imu, why = self._imu.get("imu", t, self.stale_timeout, at=now)
         grf_l = grf_r = np.zeros(2)
         if not why and not self.params.gamma_zero:
-            grf_l, why = self._left.get("foot_force/left", t, self.stale_timeout)
+            grf_l, why = self._left.get("foot_force/left", t, self.stale_timeout, at=now)
             if not why:
-                grf_r, why = self._right.get("foot_force/right", t, self.stale_timeout)
+                grf_r, why = self._right.get("foot_force/right", t, self.stale_timeout, at=now)
         if why:
             self.core.reset()
             return None, state, why

@@ -22,7 +22,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from exo_common.node_util import SENSOR_QOS, ParameterError, declare, run_node
+from exo_common.node_util import LOCKSTEP_QOS, SENSOR_QOS, ParameterError, declare, run_node
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 
@@ -71,6 +71,11 @@ class GaitStateNode(Node):
         self.sync = declare(self, "sync", "exact", "publish when both feet have the same stamp ('exact') or on each "
                             "arrival with the other foot's latest ('latest')", choices=("exact", "latest"),
                             read_only=True)
+        input_sync = declare(self, "input_sync", "latest", "exact: simulated-time lockstep, the foot forces are "
+                             "queued (exo_common.node_util.LOCKSTEP_QOS) so that no sample is dropped while the "
+                             "graph waits; latest: depth 1 (wall-clock graphs, hardware)", choices=("latest", "exact"),
+                             read_only=True)
+        qos = LOCKSTEP_QOS if input_sync == "exact" else SENSOR_QOS
         self.stale_timeout = declare(self, "stale_timeout", 0.05, "[s] the other foot's sample is too old beyond "
                                      "this (sync latest); no output for this long is reported", lo=1e-3, hi=10.0,
                                      read_only=True)
@@ -80,10 +85,12 @@ class GaitStateNode(Node):
         self.health = Health(self, NODE_NAME, period)
         self._latest: dict[str, tuple[float, Any, Any] | None] = {"left": None, "right": None}  # stamp, value, msg
         self._done_stamp: float | None = None
+        self._last_msg = None
+        self._pending: dict[float, dict[str, tuple[Any, Any]]] = {}   # sync exact: stamp -> {side: (value, stamp)}
         self._last_pub = time.monotonic()
         self.pub = self.create_publisher(GaitState, "gait_state", SENSOR_QOS)
-        self.create_subscription(WrenchStamped, "foot_force/left", lambda m: self._on_foot("left", m), SENSOR_QOS)
-        self.create_subscription(WrenchStamped, "foot_force/right", lambda m: self._on_foot("right", m), SENSOR_QOS)
+        self.create_subscription(WrenchStamped, "foot_force/left", lambda m: self._on_foot("left", m), qos)
+        self.create_subscription(WrenchStamped, "foot_force/right", lambda m: self._on_foot("right", m), qos)
         self.create_timer(max(self.stale_timeout, 0.02), self._watchdog)
         self.get_logger().info(f"gait state machine ready ({self.params.threshold_mode}, dwell "
                                f"{self.params.min_dwell * 1e3:.0f} ms, sync {self.sync})")
@@ -96,14 +103,32 @@ class GaitStateNode(Node):
         if isinstance(value, str):
             self.health.bad(value)
             return
-        other = self._latest["right" if side == "left" else "left"]
-        if other is None:
-            return
-        o_stamp, o_value, o_msg_stamp = other
         if self.sync == "exact":
-            if o_stamp != stamp or self._done_stamp == stamp:
+            # pair by stamp over the samples not yet paired: a foot may bring the next sample before the other
+            # foot's sample of this one was taken (queued lockstep input); each topic arrives in order, so a pair
+            # that completes makes the unpaired older stamps lost ones
+            if self._done_stamp == stamp:   # the same sample again (the simulator re-sends its first sample until
+                if self._last_msg is not None and side == "right":   # a command answers): the same state again
+                    self.pub.publish(self._last_msg)
                 return
-        elif abs(stamp - o_stamp) > self.stale_timeout:
+            entry = self._pending.setdefault(stamp, {})
+            entry[side] = (value, msg.header.stamp)
+            if len(entry) < 2:
+                if len(self._pending) > 32:
+                    del self._pending[min(self._pending)]
+                return
+            for old in [s for s in self._pending if s < stamp]:
+                del self._pending[old]
+            del self._pending[stamp]
+            o_side = "right" if side == "left" else "left"
+            o_value, o_msg_stamp = entry[o_side]
+            o_stamp = stamp
+        else:
+            other = self._latest["right" if side == "left" else "left"]
+            if other is None:
+                return
+            o_stamp, o_value, o_msg_stamp = other
+        if self.sync != "exact" and abs(stamp - o_stamp) > self.stale_timeout:
             self.health.bad(f"foot_force/{'right' if side == 'left' else 'left'} stale "
                             f"({(stamp - o_stamp) * 1e3:.0f} ms)")
             return
@@ -118,7 +143,8 @@ class GaitStateNode(Node):
             self.health.bad(str(exc))
             return
         self._done_stamp = stamp
-        self.pub.publish(gait_msg(g, out_stamp))
+        self._last_msg = gait_msg(g, out_stamp)
+        self.pub.publish(self._last_msg)
         self._last_pub = time.monotonic()
         self.health.compute.append(time.perf_counter() - t0)
         self.health.extra["state"] = STATE_NAMES[g.state]

@@ -102,7 +102,8 @@ class SimNode(Node):
         for name, default in (("duration", 0.0), ("lockstep_timeout", 0.1), ("start_wait", 10.0),
                               ("command_timeout", 0.05), ("stim_timeout", 0.1), ("velocity_damping", 5.0),
                               ("diagnostics_rate", 2.0), ("progress_period", 5.0),
-                              ("start_delay", 0.0), ("truth_subscribers", 0)):
+                              ("start_delay", 0.0), ("truth_subscribers", 0), ("joint_states_subscribers", 0),
+                              ("foot_force_subscribers", 0)):
             self._coerce_override(name, default)
         self.sim_time_mode = d("sim_time_mode", False, "false: wall-clock real time; true: simulated time as fast "
                                "as possible, publishing /clock", read_only=True)
@@ -118,6 +119,12 @@ class SimNode(Node):
         self.truth_subscribers = d("truth_subscribers", 0, "hold at t = 0 until sim/ground_truth has this many "
                                    "subscribers (e.g. 1 = the recorder), at most start_wait s; 0 = do not wait",
                                    lo=0, hi=100, read_only=True)
+        self.js_subscribers = d("joint_states_subscribers", 0, "hold at t = 0 until joint_states has this many "
+                                "subscribers (a lockstep graph: every node that ticks on it, and the recorder), at "
+                                "most start_wait s; 0 = do not wait", lo=0, hi=100, read_only=True)
+        self.feet_subscribers = d("foot_force_subscribers", 0, "hold at t = 0 until each foot_force topic has this "
+                                  "many subscribers, at most start_wait s; 0 = do not wait", lo=0, hi=100,
+                                  read_only=True)
         self.duration = d("duration", 0.0, "[s sim] stop and exit 0 after this much simulated time (0 = forever)",
                           lo=0.0, hi=1e6, read_only=True)
         timeout = d("command_timeout", 0.05, "[s] per-joint command watchdog: older -> zero torque on that joint",
@@ -223,23 +230,45 @@ class SimNode(Node):
             f"human {self.config.human_mode}, gait {self.config.gait}, seed {self.config.seed}, duration "
             f"{self.duration:g} s, {self.sim.muscle_status}")
         self._hold_until = time.monotonic() + self.start_delay
+        self._last_hold_send = time.monotonic()
+        self._met_since: float | None = None
         self._hold_limit = time.monotonic() + max(self.start_delay, self.start_wait)
-        if self.start_delay > 0.0 or self.truth_subscribers > 0:
+        if self.start_delay > 0.0 or self.truth_subscribers > 0 or self.js_subscribers > 0 or \
+                self.feet_subscribers > 0:
             self._hold = self.create_timer(0.02, self._maybe_start, clock=self._steady)
         else:
             self._start()
 
     def _maybe_start(self) -> None:
-        """Leave the hold at t = 0 once start_delay has passed and the ground truth has its subscribers (a recorder
-        that discovers the topics late would otherwise miss the start of the trial), or after start_wait."""
+        """Leave the hold at t = 0 once start_delay has passed and the ground truth and the sensor topics have their
+        subscribers (a recorder, or a node of a lockstep graph, that discovers the topics late would otherwise miss
+        the start of the trial), or after start_wait."""
         now = time.monotonic()
+        if now - self._last_hold_send >= 0.5:
+            # re-send the first sample while holding: nodes that connect during the hold get it too (a lockstep
+            # graph answers it only once all its nodes are connected)
+            self._last_hold_send = now
+            self._publish_sample(repeat=True)
         if now < self._hold_until:
             return
-        if self.pub_truth.get_subscription_count() < self.truth_subscribers and now < self._hold_limit:
+        short = [f"{want - have} {topic}" for topic, have, want in (
+            ("sim/ground_truth", self.pub_truth.get_subscription_count(), self.truth_subscribers),
+            ("joint_states", self.pub_js.get_subscription_count(), self.js_subscribers),
+            ("foot_force/left", self.pub_feet[0].get_subscription_count(), self.feet_subscribers),
+            ("foot_force/right", self.pub_feet[1].get_subscription_count(), self.feet_subscribers)) if have < want]
+        if short and now < self._hold_limit:
+            self._met_since = None
             return
-        if self.pub_truth.get_subscription_count() < self.truth_subscribers:
-            self.get_logger().warn(f"starting without the expected {self.truth_subscribers} sim/ground_truth "
-                                   f"subscriber(s) after {self.start_wait:g} s")
+        if not short:
+            # the subscribers are there; the nodes behind them may have appeared just now, so give a recorder one
+            # more discovery round (record: discovery_period 0.5 s) to subscribe to their topics too
+            if self._met_since is None:
+                self._met_since = now
+            if now - self._met_since < 1.0 and now < self._hold_limit:
+                return
+        if short:
+            self.get_logger().warn(f"starting without the expected subscriber(s) after {self.start_wait:g} s: "
+                                   f"missing {', '.join(short)}")
         self._start()
 
     def _start(self) -> None:
@@ -251,7 +280,9 @@ class SimNode(Node):
         self._wall0 = self._wall_ref = time.monotonic()
         self._cpu0 = time.process_time()
         if self.sim_time_mode:
-            if self.lockstep:
+            if self.lockstep and self._answered:
+                self._advance()
+            elif self.lockstep:
                 self._timeout_timer.reset()
             else:
                 self._kick.reset()
@@ -441,9 +472,9 @@ class SimNode(Node):
                 sent = self._published_at.get(ns)
                 if sent is not None:
                     st.latency.append(time.monotonic() - sent)
-                if self.lockstep and not self._finished:
+                if self.lockstep and not self._finished and getattr(self, "_hold", None) is None:
                     self._timeout_timer.cancel()
-                    self._advance()
+                    self._advance()      # (an answer during the hold at t = 0 is kept: _start steps on it)
         else:
             st.armed = True
             if ns in self._published_at:

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from exo_common.node_util import declare
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -58,8 +59,11 @@ class Recorder(Node):
         self.get_logger().info(f"recording into {path} "
                                f"({'all topics' if self.record_all else ', '.join(sorted(self.wanted))})")
         self._last_status = time.monotonic()
-        self.create_timer(self.discovery_period, self._discover)
-        self.create_timer(min(flush_period, 0.5), self._tick)
+        # wall-clock timers: with use_sim_time the ROS clock stands still until /clock runs, and a simulator that
+        # holds at t = 0 until the recorder subscribes would then wait for a recorder that never looks
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(self.discovery_period, self._discover, clock=steady)
+        self.create_timer(min(flush_period, 0.5), self._tick, clock=steady)
         self._discover()
 
     def _discover(self) -> None:
