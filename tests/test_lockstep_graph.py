@@ -1,7 +1,8 @@
 """System test (installed executables, own ROS_DOMAIN_ID): in simulated-time lockstep the node graph (simulator,
 gait-state machine, estimator, haptic renderer, WECC, recorder; config/launch/wecc_trial.launch.yaml) computes the
-same commands as the headless batch pipeline with the same seed, because every node waits for the inputs of its
-sample (``input_sync: exact``), whatever order DDS delivers the topics in."""
+same commands as the headless batch trial with the same seed (bit for bit), because every node waits for the
+inputs of its sample (``input_sync: exact``), whatever order DDS delivers the topics in, and the batch applies the
+same last-hop limits and reads the same stamps and imu quaternion."""
 
 from pathlib import Path
 
@@ -52,7 +53,8 @@ def test_lockstep_graph_computes_what_the_batch_computes(graph, graph_env, tool,
     assert len(rows) > 0.95 * t.size, (len(rows), t.size)            # the bag holds the whole trial
     cmd_err = np.array([np.abs(cmds[t[i]] - log.arrays["cmd"][i]).max() for i in rows])
     truth_err = np.array([np.abs(truth[t[i]] - log.arrays["true_tau_int"][i]).max() for i in rows])
-    bad = np.flatnonzero((cmd_err > 1e-4) | (truth_err > 1e-4))
+    bad = np.flatnonzero((cmd_err > 1e-9) | (truth_err > 1e-9))   # the batch feeds the controllers what the
+    #                                                                  messages carry: bit for bit the same
     assert float(np.abs(log.arrays["cmd"]).max()) > 1.0              # the controller did drive the joints
     assert bad.size == 0, (f"{bad.size} of {len(rows)} samples differ, first at t = {t[rows[bad[0]]]:.3f} s: "
                            f"command {cmd_err[bad[0]]:.3g} Nm, true interaction torque {truth_err[bad[0]]:.3g} Nm")

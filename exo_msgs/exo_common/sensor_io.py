@@ -21,6 +21,12 @@ def stamp_seconds(stamp) -> float:
     return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
 
 
+def ns_seconds(ns: int) -> float:
+    """What ``stamp_seconds`` gives for a stamp of ``ns`` nanoseconds (a batch trial feeds its controllers the
+    sample times the graph's nodes read from the headers)."""
+    return float(ns // 1_000_000_000) + 1e-9 * float(ns % 1_000_000_000)
+
+
 def joint_state_arrays(msg: JointState) -> tuple[np.ndarray, np.ndarray, np.ndarray] | str:
     """(q, qd, effort) in exo_common.joints order, found by name; or why the message is unusable."""
     names = list(msg.name)
@@ -43,6 +49,23 @@ def joint_state_arrays(msg: JointState) -> tuple[np.ndarray, np.ndarray, np.ndar
     return q, qd, effort
 
 
+def pitch_quaternion(pitch: float) -> tuple[float, float]:
+    """(z, w) of the unit quaternion of a rotation by ``pitch`` about z (x = y = 0), as the imu topic carries it."""
+    return math.sin(0.5 * pitch), math.cos(0.5 * pitch)
+
+
+def pitch_from_quaternion(w: float, x: float, y: float, z: float) -> float:
+    """The rotation about z of a unit quaternion (the yaw formula in the sagittal frame)."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+def pitch_round_trip(pitch: float) -> float:
+    """The pitch a subscriber of the imu topic reads for ``pitch``: a batch trial feeds its controllers this value,
+    so that it computes bit for bit what the node graph computes (the closed loop amplifies a 1e-16 difference)."""
+    z, w = pitch_quaternion(pitch)
+    return pitch_from_quaternion(w, 0.0, 0.0, z)
+
+
 def imu_pitch(msg: Imu) -> tuple[float, float] | str:
     """Backpack pitch theta0 (rotation about z, exo_common.joints convention) and its rate (angular_velocity.z)."""
     o = msg.orientation
@@ -53,7 +76,7 @@ def imu_pitch(msg: Imu) -> tuple[float, float] | str:
     norm = math.sqrt(w * w + x * x + y * y + z * z)
     if not 0.5 < norm < 1.5:
         return f"imu orientation is not a unit quaternion (norm {norm:.3g})"
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)), rate
+    return pitch_from_quaternion(w, x, y, z), rate
 
 
 def foot_force(msg: WrenchStamped, side: str) -> np.ndarray | str:
@@ -80,8 +103,7 @@ def imu_msg(stamp, pitch: float, pitch_rate: float, frame_id: str = "backpack") 
     msg = Imu()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    msg.orientation.w = math.cos(0.5 * pitch)
-    msg.orientation.z = math.sin(0.5 * pitch)
+    msg.orientation.z, msg.orientation.w = pitch_quaternion(pitch)
     msg.angular_velocity.z = float(pitch_rate)
     return msg
 

@@ -12,6 +12,7 @@ inertial term M q̈ neglected by (15) next to the total M q̈ + b + g (claim C3)
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -108,12 +109,21 @@ def sim_config_for(spec: TrialSpec) -> Any:
 def run_batch_trial(spec: TrialSpec, progress: Callable[[float], None] | None = None,
                     progress_period: float = 5.0) -> TrialLog:
     """Run one trial headless; ``progress(sim_seconds_done)`` is called every ``progress_period`` simulated s."""
+    from exo_common.joints import JOINT_NAMES
+    from exo_common.limits import limit
+    from exo_common.sensor_io import ns_seconds, pitch_round_trip
+    from exo_sim.core.last_hop import POWER_LIMIT, VELOCITY_DAMPING, VELOCITY_LIMIT, plant_limits
     from exo_sim.core.plant import ExoSim
 
     from exo_control.core.pipeline import ControlPipeline
 
     wall0 = time.perf_counter()
     sim = ExoSim(sim_config_for(spec))
+    # the drives get what the sim node's last hop lets through (torque, power, velocity limits on the measured
+    # velocity), as in a graph trial: without it a command over a limit drives the batch plant and not the graph's
+    limits = plant_limits(sim.config.torque_limit, spec.sim.get("power_limit", POWER_LIMIT),
+                          spec.sim.get("velocity_limit", VELOCITY_LIMIT),
+                          spec.sim.get("velocity_damping", VELOCITY_DAMPING))
     pipe = ControlPipeline(spec.controller, mode=spec.mode, overrides=spec.pipeline)
     dt = sim.dt
     n = int(round(spec.duration / dt)) + 1
@@ -124,15 +134,18 @@ def run_batch_trial(spec: TrialSpec, progress: Callable[[float], None] | None = 
     fallen_at = None
     next_report = progress_period
     k = 0
+    dt_ns = int(round(dt * 1e9))     # the sim node stamps sample k with k * dt_ns
     for k in range(n):
-        cmd = pipe.update(sample)
+        # in the graph the nodes read the sample time from the header stamp and the pitch from the imu quaternion:
+        # the same values here, so that the batch computes bit for bit what the graph computes
+        cmd = pipe.update(dataclasses.replace(sample, t=ns_seconds(k * dt_ns), pitch=pitch_round_trip(sample.pitch)))
         _log_row(a, k, sample, truth, pipe, cmd)
         if truth.fallen:
             fallen_at = float(sample.t)
             break
         if k == n - 1:
             break
-        sample = sim.step(cmd)
+        sample = sim.step(limit(cmd, sample.qd, limits, JOINT_NAMES)[0])
         truth = sim.truth
         if progress is not None and sample.t >= next_report:
             progress(float(sample.t))

@@ -15,6 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from exo_common.joints import JOINT_NAMES
 from exo_common.limits import JointLimits
 from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare, run_node
+from exo_common.sensor_io import pitch_quaternion
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
@@ -193,8 +194,7 @@ class CanBridgeNode(Node):
         msg = Imu()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.imu_frame
-        msg.orientation.z = math.sin(r.pitch / 2.0)         # rotation about z by the pitch
-        msg.orientation.w = math.cos(r.pitch / 2.0)
+        msg.orientation.z, msg.orientation.w = pitch_quaternion(r.pitch)   # rotation about z by the pitch
         msg.angular_velocity.z = r.pitch_rate
         msg.orientation_covariance[0] = -1.0 if not math.isfinite(r.pitch) else 0.0
         self._safe_publish(self.pub_imu, msg)

@@ -38,6 +38,20 @@ class Level(IntEnum):
     ESTOP = 3
 
 
+#: the last hop's limit defaults (config/params/sim.yaml: power_limit, velocity_limit, velocity_damping)
+POWER_LIMIT = 100.0          # [W] per joint, WECC (26)
+VELOCITY_LIMIT = 3.0         # [rad/s] per joint, WECC (27)
+VELOCITY_DAMPING = 5.0       # [Nm s/rad] beyond the velocity limit
+
+
+def plant_limits(torque_limit: float, power_limit=POWER_LIMIT, velocity_limit=VELOCITY_LIMIT,
+                 velocity_damping: float = VELOCITY_DAMPING) -> JointLimits:
+    """The limits the simulated drives apply to every command (the sim node's last hop; a batch trial applies the
+    same, so that batch and node graph drive the same plant)."""
+    return JointLimits(np.full(4, float(torque_limit)), np.broadcast_to(np.asarray(power_limit, float), (4,)).copy(),
+                       np.broadcast_to(np.asarray(velocity_limit, float), (4,)).copy(), float(velocity_damping))
+
+
 @dataclass(frozen=True, slots=True)
 class LastHopConfig:
     limits: JointLimits                 # torque / power / velocity per joint (exo_common.limits)

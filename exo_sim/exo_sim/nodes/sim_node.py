@@ -30,8 +30,8 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from exo_common.joints import JOINT_NAMES
-from exo_common.limits import JointLimits
 from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare, run_node
+from exo_common.sensor_io import pitch_quaternion
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks
@@ -45,7 +45,7 @@ from std_srvs.srv import Trigger
 
 from exo_msgs.msg import DriveState, DriveStatus, JointTorqueCommand, SafetyState, SimGroundTruth, StimulationCommand
 from exo_sim.core.config import SimConfig
-from exo_sim.core.last_hop import LastHop, LastHopConfig
+from exo_sim.core.last_hop import POWER_LIMIT, VELOCITY_DAMPING, VELOCITY_LIMIT, LastHop, LastHopConfig, plant_limits
 from exo_sim.core.plant import ExoSim
 
 NODE_NAME = "sim_node"
@@ -131,12 +131,12 @@ class SimNode(Node):
                     lo=0.001, hi=5.0, read_only=True)
         stim_timeout = d("stim_timeout", 0.1, "[s] stale stim_cmd -> stimulation off", lo=0.001, hi=5.0,
                          read_only=True)
-        p_max = list(d("power_limit", [100.0] * 4, "[W] last-hop power limit per joint (WECC (26))",
+        p_max = list(d("power_limit", [POWER_LIMIT] * 4, "[W] last-hop power limit per joint (WECC (26))",
                        read_only=True))
-        qd_max = list(d("velocity_limit", [3.0] * 4, "[rad/s] last-hop velocity limit per joint (WECC (27))",
-                        read_only=True))
-        damping = d("velocity_damping", 5.0, "[Nm s/rad] damping beyond the velocity limit", lo=0.0, hi=100.0,
-                    read_only=True)
+        qd_max = list(d("velocity_limit", [VELOCITY_LIMIT] * 4, "[rad/s] last-hop velocity limit per joint (WECC "
+                        "(27))", read_only=True))
+        damping = d("velocity_damping", VELOCITY_DAMPING, "[Nm s/rad] damping beyond the velocity limit", lo=0.0,
+                    hi=100.0, read_only=True)
         pw_max = d("max_pulse_width", 500.0, "[us] stimulator pulse-width limit", lo=1.0, hi=1000.0, read_only=True)
         i_max = d("max_current", 130.0, "[mA] stimulator current limit", lo=1.0, hi=200.0, read_only=True)
         f_max = d("max_frequency", 100.0, "[Hz] stimulator frequency limit", lo=1.0, hi=200.0, read_only=True)
@@ -163,8 +163,7 @@ class SimNode(Node):
                 values["muscle"] = _muscle_dict(muscle_file)
             self.config = SimConfig.from_yaml(values)
             self.sim = ExoSim(self.config)
-            limits = JointLimits(np.full(4, float(self.config.torque_limit)), np.asarray(p_max, float),
-                                 np.asarray(qd_max, float), float(damping))
+            limits = plant_limits(self.config.torque_limit, p_max, qd_max, damping)
             self.hop = LastHop(LastHopConfig(limits, timeout, stim_timeout, pw_max, i_max, f_max))
         except (ValueError, FileNotFoundError, OSError) as exc:
             raise ParameterError(str(exc)) from exc
@@ -338,8 +337,7 @@ class SimNode(Node):
         js.effort = s.tau_joint.tolist()
         imu = m["imu"]
         imu.header.stamp = stamp
-        imu.orientation.z = math.sin(0.5 * s.pitch)     # rotation about z by the pitch
-        imu.orientation.w = math.cos(0.5 * s.pitch)
+        imu.orientation.z, imu.orientation.w = pitch_quaternion(s.pitch)     # rotation about z by the pitch
         imu.angular_velocity.z = float(s.pitch_rate)
         for w, f in zip(m["feet"], (s.grf_left, s.grf_right)):
             w.header.stamp = stamp
