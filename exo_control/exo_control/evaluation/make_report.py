@@ -43,11 +43,14 @@ def load_summaries(directory: Path, specs: Sequence[TrialSpec] | None, cfg: Any)
     for k, tid in enumerate(ids):
         try:
             meta = json.loads((directory / f"{tid}.json").read_text())
+            # the trial's own files are in the key: a trial run again (--force) under the same spec is re-scored
+            st = (directory / f"{tid}.npz").stat()
+            ckey = (key, meta.get("digest"), SUMMARY_VERSION, st.st_mtime_ns, st.st_size)
             cpath = cache / f"{tid}.pkl"
             if cpath.is_file():
                 with open(cpath, "rb") as f:
                     stored = pickle.load(f)
-                if stored.get("key") == (key, meta.get("digest"), SUMMARY_VERSION):
+                if stored.get("key") == ckey:
                     out.append(stored["summary"])
                     continue
             log = TrialLog.load(directory, tid)
@@ -58,7 +61,7 @@ def load_summaries(directory: Path, specs: Sequence[TrialSpec] | None, cfg: Any)
         out.append(s)
         cache.mkdir(parents=True, exist_ok=True)
         with open(cache / f".{tid}.tmp", "wb") as f:
-            pickle.dump({"key": (key, meta.get("digest"), SUMMARY_VERSION), "summary": s}, f)
+            pickle.dump({"key": ckey, "summary": s}, f)
         os.replace(cache / f".{tid}.tmp", cache / f"{tid}.pkl")
         print(f"report: scored {k + 1}/{len(ids)} {tid}", file=sys.stderr)
     return out

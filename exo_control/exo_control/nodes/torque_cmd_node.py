@@ -125,7 +125,9 @@ class ControllerNode(Node):
                        choices=("latest", "exact"), read_only=True)
         max_wait = declare(self, "sync_max_wait", 0.5, "[s] wall time an exact-sync tick waits for its inputs before "
                            "it runs on the latest ones (counted as late)", lo=1e-3, hi=10.0, read_only=True)
-        self._gate = LockstepGate(max_wait) if sync == "exact" and self.needs_estimate else None
+        # no-drive uses no input, but in lockstep it still waits for the chain's outputs: it paces the simulator,
+        # and a renderer or estimator left behind would drop samples (their outputs are scored and recorded)
+        self._gate = LockstepGate(max_wait) if sync == "exact" else None
         self._qos = LOCKSTEP_QOS if self._gate is not None else SENSOR_QOS
         self._last_msg: JointTorqueCommand | None = None
         self.core = self.make_core()
@@ -140,11 +142,11 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(JointTorqueCommand, "joint_torque_cmd", COMMAND_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, "diagnostics", 10)
         self.create_subscription(JointState, "joint_states", self._on_joint_states, self._qos)
-        if self.needs_estimate:
+        if self.needs_estimate or self._gate is not None:
             self.create_subscription(Imu, "imu", self._on_imu, self._qos)
             self.create_subscription(GaitState, "gait_state", self._on_gait, self._qos)
             self.create_subscription(InteractionTorque, "interaction_torque", self._on_tau, self._qos)
-            if self.use_desired:
+            if self.use_desired or not self.needs_estimate:
                 self.create_subscription(InteractionTorque, "interaction_torque_desired", self._on_des, self._qos)
         self.create_timer(float(period), self._publish_diagnostics)
         if self._gate is not None:   # releases ticks whose wait expired, also while the simulated clock stands still
@@ -178,12 +180,12 @@ class ControllerNode(Node):
             return "imu"
         if t_prev is None:   # the first sample: answered once every upstream node has delivered its output of it
             t_prev = t
-        if not self._gait.has(t_prev):
-            return "gait_state"
-        if not self._tau.has(t_prev):
-            return "interaction_torque"
-        if self.use_desired and not self._des.has(t_prev):
-            return "interaction_torque_desired"
+        for topic, inp, used in (("gait_state", self._gait, True), ("interaction_torque", self._tau, True),
+                                 ("interaction_torque_desired", self._des, self.use_desired)):
+            if not self.needs_estimate:   # no-drive only paces the chain: the upstream nodes that are running
+                used = self.count_publishers(topic) > 0
+            if used and not inp.has(t_prev):
+                return topic
         return ""
 
     def _release(self) -> None:
