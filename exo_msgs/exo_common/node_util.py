@@ -95,3 +95,23 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, executo
         except Exception:  # try_shutdown can race the signal handler (ENV.md)
             pass
     return code
+
+
+def declare_input_sync(node: Node, waits_for: str, release: Callable[[], None]):
+    """The ``input_sync`` and ``sync_max_wait`` parameters of a node that ticks on joint_states; returns (the
+    exo_common.sensor_io.LockstepGate or None, the QoS for its input subscriptions). With ``exact`` a steady-clock
+    timer calls ``release`` every 20 ms, so a tick whose wait expired is released also while the simulated clock
+    stands still. ``waits_for`` says in the parameter's description what an exact tick waits for."""
+    from exo_common.sensor_io import LockstepGate
+
+    sync = declare(node, "input_sync", "latest", "latest: tick on the latest inputs (wall-clock graphs, hardware); "
+                   f"exact: wait for {waits_for} (simulated-time lockstep: the graph then computes what the batch "
+                   "mode computes)", choices=("latest", "exact"), read_only=True)
+    max_wait = declare(node, "sync_max_wait", 0.5, "[s] wall time an exact-sync tick waits for its inputs before it "
+                       "runs on the latest ones (counted as late on diagnostics)", lo=1e-3, hi=10.0, read_only=True)
+    if sync != "exact":
+        return None, SENSOR_QOS
+    from rclpy.clock import Clock, ClockType
+
+    node.create_timer(0.02, release, clock=Clock(clock_type=ClockType.STEADY_TIME))
+    return LockstepGate(max_wait), LOCKSTEP_QOS

@@ -15,10 +15,15 @@ import time
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
-from exo_common.node_util import COMMAND_QOS, LOCKSTEP_QOS, SENSOR_QOS, ParameterError, declare, run_node
+from exo_common.node_util import (
+    COMMAND_QOS,
+    ParameterError,
+    declare,
+    declare_input_sync,
+    run_node,
+)
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput, LockstepGate
-from rclpy.clock import Clock, ClockType
+from exo_common.sensor_io import LatestInput
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -65,13 +70,7 @@ class HapticRendererNode(Node):
         self.stale_timeout = declare(self, "stale_timeout", 0.05, "[s] gait_state older than this is stale",
                                      lo=1e-3, hi=10.0, read_only=True)
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0)
-        sync = declare(self, "input_sync", "latest", "latest: the latest gait state (wall-clock graphs, hardware); "
-                       "exact: wait for the gait state of the previous sample (simulated-time lockstep: the graph "
-                       "then matches the batch mode)", choices=("latest", "exact"), read_only=True)
-        max_wait = declare(self, "sync_max_wait", 0.5, "[s] wall time an exact-sync sample waits for its gait state "
-                           "before it runs on the latest one", lo=1e-3, hi=10.0, read_only=True)
-        self._gate = LockstepGate(max_wait) if sync == "exact" else None
-        self._qos = LOCKSTEP_QOS if self._gate is not None else SENSOR_QOS
+        self._gate, self._qos = declare_input_sync(self, "the gait state of the previous sample", self._release)
         self._last_msg = None
         self._gait = LatestInput()
         self.ticks = 0
@@ -84,8 +83,7 @@ class HapticRendererNode(Node):
         self.create_subscription(JointState, "joint_states", self._on_joint_states, self._qos)
         self.create_subscription(GaitState, "gait_state", self._on_gait, self._qos)
         self.create_timer(float(period), self._publish_diagnostics)
-        if self._gate is not None:   # releases samples whose wait expired, also while the simulated clock stands still
-            self.create_timer(0.02, self._release, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        sync = "exact" if self._gate is not None else "latest"
         self.get_logger().info(f"haptic renderer ready ({self.renderer.params.mode}, input sync {sync})")
 
     def _on_gait(self, msg: GaitState) -> None:

@@ -30,10 +30,9 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
-from exo_common.node_util import COMMAND_QOS, LOCKSTEP_QOS, SENSOR_QOS, ParameterError, declare
+from exo_common.node_util import COMMAND_QOS, ParameterError, declare, declare_input_sync
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput, LockstepGate
-from rclpy.clock import Clock, ClockType
+from exo_common.sensor_io import LatestInput
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -119,16 +118,10 @@ class ControllerNode(Node):
                                    "take tau*_int from interaction_torque_desired (false: tau*_int = 0, "
                                    "transparency without a haptic_renderer_node)", read_only=True)
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0)
-        sync = declare(self, "input_sync", "latest", "latest: tick on the latest inputs (wall-clock graphs, hardware); "
-                       "exact: wait for the imu of the same sample and the gait state / estimates of the previous "
-                       "one (simulated-time lockstep: the graph then matches the batch mode)",
-                       choices=("latest", "exact"), read_only=True)
-        max_wait = declare(self, "sync_max_wait", 0.5, "[s] wall time an exact-sync tick waits for its inputs before "
-                           "it runs on the latest ones (counted as late)", lo=1e-3, hi=10.0, read_only=True)
         # no-drive uses no input, but in lockstep it still waits for the chain's outputs: it paces the simulator,
         # and a renderer or estimator left behind would drop samples (their outputs are scored and recorded)
-        self._gate = LockstepGate(max_wait) if sync == "exact" else None
-        self._qos = LOCKSTEP_QOS if self._gate is not None else SENSOR_QOS
+        self._gate, self._qos = declare_input_sync(
+            self, "the imu of the same sample and the gait state / estimates of the previous one", self._release)
         self._last_msg: JointTorqueCommand | None = None
         self.core = self.make_core()
         self._imu, self._gait, self._tau, self._des = LatestInput(), LatestInput(), LatestInput(), LatestInput()
@@ -149,10 +142,8 @@ class ControllerNode(Node):
             if self.use_desired or not self.needs_estimate:
                 self.create_subscription(InteractionTorque, "interaction_torque_desired", self._on_des, self._qos)
         self.create_timer(float(period), self._publish_diagnostics)
-        if self._gate is not None:   # releases ticks whose wait expired, also while the simulated clock stands still
-            self.create_timer(0.02, self._release, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"{self.controller_name} controller ready: joint_states -> joint_torque_cmd "
-                               f"(input sync {sync})")
+                               f"(input sync {'exact' if self._gate is not None else 'latest'})")
 
     def make_core(self) -> Any:
         raise NotImplementedError

@@ -24,11 +24,10 @@ import time
 from typing import Any
 
 import numpy as np
-from exo_common.node_util import LOCKSTEP_QOS, SENSOR_QOS, ParameterError, declare, run_node
+from exo_common.node_util import SENSOR_QOS, ParameterError, declare, declare_input_sync, run_node
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput, LockstepGate
+from exo_common.sensor_io import LatestInput
 from geometry_msgs.msg import WrenchStamped
-from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -96,14 +95,8 @@ class EstimatorNode(Node):
                                  hi=100.0, read_only=True)
         period = declare(self, "diagnostics_period", 1.0, "[s] period of the diagnostics summary", lo=0.05, hi=60.0,
                          read_only=True)
-        sync = declare(self, "input_sync", "latest", "latest: estimate on the latest inputs (wall-clock graphs, "
-                       "hardware); exact: wait for the imu and foot forces of the same sample and the gait state of "
-                       "the previous one (simulated-time lockstep: the graph then matches the batch mode)",
-                       choices=("latest", "exact"), read_only=True)
-        max_wait = declare(self, "sync_max_wait", 0.5, "[s] wall time an exact-sync sample waits for its inputs "
-                           "before it is estimated on the latest ones", lo=1e-3, hi=10.0, read_only=True)
-        self._gate = LockstepGate(max_wait) if sync == "exact" else None
-        self._qos = LOCKSTEP_QOS if self._gate is not None else SENSOR_QOS
+        self._gate, self._qos = declare_input_sync(
+            self, "the imu and foot forces of the same sample and the gait state of the previous one", self._release)
         self._last_msg = None
         self.core = InteractionTorqueEstimator(self.model, self.params)
         self.health = Health(self, NODE_NAME, period)
@@ -118,8 +111,6 @@ class EstimatorNode(Node):
         self.create_subscription(WrenchStamped, "foot_force/left", self._on_left, self._qos)
         self.create_subscription(WrenchStamped, "foot_force/right", self._on_right, self._qos)
         self.create_timer(max(self.stale_timeout, 0.02), self._watchdog)
-        if self._gate is not None:   # releases samples whose wait expired, also while the simulated clock stands still
-            self.create_timer(0.02, self._release, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"estimator ready ({self.health.extra['mode']}, gamma_zero={self.params.gamma_zero}, "
                                f"lowpass {self.params.lowpass_hz} Hz): joint_states -> interaction_torque")
 
