@@ -323,6 +323,7 @@ def _check_silence(lb, ctl, t0):
     time.sleep(0.05)
     _no_valid_after(ctl, t0 + PERIOD, 2)
     assert any("right_hip (node 3) lost" in r for r in lb.bridge.safety.latched)
+    time.sleep(lb.bridge.config.heartbeat_timeout)        # silent = no frame for longer than the heartbeat timeout
     ok, msg = lb.bridge.reset()
     assert not ok and "right_hip" in msg                  # refused while the node is silent
     lb.emulator.restore(2)
