@@ -1,6 +1,11 @@
 """The bridge against the emulated drive network on a python-can virtual bus (one process, real CANopen frames):
 start-up frame by frame, PDO round trip and units, every last-hop fault injected while a controller runs (time
-from fault to safe state, nothing valid from a faulted drive), bad commands, bus-load refusal."""
+from fault to safe state, nothing valid from a faulted drive), bad commands, bus-load refusal.
+
+Every rig runs the bridge's default supervision (config/params/can_bridge.yaml: max_missed_cycles 2,
+max_stalled_cycles 10, heartbeat 0.05 s with a 0.15 s consumer timeout): the emulated drives answer each SYNC in
+the bridge's own send call (SynchronousVirtualBus), so a rig that trips before its injection is a failure, not a
+retry."""
 
 import contextlib
 import math
@@ -45,27 +50,21 @@ class Controller:
             return [s for s in self.samples if s.t >= t]
 
 
-#: max_missed_cycles of the rig for the faults that do not depend on it. The in-process emulated drives are Python
-#: threads: on a loaded machine one drive's answers now and then come two cycles late, which the default of 2 takes
-#: for a silent drive (a false trip to the safe state). Real drives answer within the cycle in hardware. The silence
-#: test runs with the default (2) itself.
-RIG_MISSED_CYCLES = 4
-
-
 @contextlib.contextmanager
-def make_rig(max_missed_cycles: int = RIG_MISSED_CYCLES, strict: bool = True):
-    """Bridge + emulator at RATE with a controller, started and enabled, every frame traced; always closed.
-    ``strict``: a false trip before the test fails it (else the caller checks ``safety.latched``)."""
+def make_rig():
+    """Bridge + emulator at RATE with a controller, started and enabled, every frame traced; always closed. The
+    bridge's default supervision; a trip before the test fails it."""
     ctl = Controller()
-    # heartbeats every 20 ms, consumer timeout 0.3 s: a loaded machine stalls this process for ~0.2 s at times
-    cfg = default_config(RATE, heartbeat_period=0.02, heartbeat_timeout=0.3, max_missed_cycles=max_missed_cycles)
+    cfg = default_config(RATE)
+    c = cfg
+    assert (c.max_missed_cycles, c.max_stalled_cycles, c.heartbeat_period, c.heartbeat_timeout) == (2, 10, 0.05, 0.15)
     lb = build_loopback(cfg, default_safety(command_timeout=0.03, quick_stop_delay=0.3), on_sample=ctl.on_sample,
                         trace=True)
     ctl.bridge = lb.bridge
     try:
         assert lb.bridge.wait_enabled(3.0), lb.bridge.status()
         time.sleep(0.1)
-        assert not (strict and lb.bridge.safety.latched), lb.bridge.safety.latched  # no false trip before the test
+        assert not lb.bridge.safety.latched, lb.bridge.safety.latched  # no false trip before the test
         yield lb, ctl
     finally:
         lb.close()
@@ -127,7 +126,7 @@ def _sdo_requests(frames, node_id):
 
 
 def test_startup_sequence_frame_by_frame():
-    cfg = default_config(RATE, max_missed_cycles=6)     # tolerant of this machine's stalls (see rig)
+    cfg = default_config(RATE)
     lb = build_loopback(cfg, start=False)
     sniffer = can.Bus(interface="virtual", channel=lb.buses[0].channel_id)
     frames = []
@@ -296,25 +295,13 @@ def test_drive_fault_sends_all_drives_to_safe_state(rig, emcy):
     assert wait_for(lambda: np.allclose(lb.emulator.history[-1].applied, CMD, atol=0.05), 1.0)
 
 
-def test_drive_silence_is_detected_from_the_missing_pdos():
-    """With the default supervision (max_missed_cycles 2). An attempt in which the emulated network trips on its
-    own before the injection (a late emulated drive, see RIG_MISSED_CYCLES) measures nothing and is repeated, at
-    most 3 times."""
-    for _attempt in range(3):
-        with make_rig(max_missed_cycles=2, strict=False) as (lb, ctl):
-            assert lb.bridge.config.max_missed_cycles == 2
-            if lb.bridge.safety.latched:
-                continue    # tripped on its own before the injection
-            t0 = lb.emulator.silence(2)
-            time.sleep(0.05)
-            if any("right_hip" not in r for r in lb.bridge.safety.latched):
-                continue    # another drive was taken for lost: a false trip of the emulated network
-            _check_silence(lb, ctl, t0)
-            return
-    pytest.fail("the emulated network tripped on its own in 3 attempts")
-
-
-def _check_silence(lb, ctl, t0):
+def test_drive_silence_is_detected_from_the_missing_pdos(rig):
+    lb, ctl = rig
+    t0 = lb.emulator.silence(2)
+    time.sleep(0.05)
+    # only the silent drive is taken for lost: no other drive's answer came late
+    assert lb.bridge.safety.latched and all("right_hip (node 3)" in r for r in lb.bridge.safety.latched), \
+        lb.bridge.safety.latched
     # reference: the first SYNC right_hip leaves unanswered. Its miss counts at the end of that SYNC's cycle, the
     # second (max_missed_cycles = 2) at the end of the next: zero frames before the third SYNC -> 2 periods
     m = periods_to_safe(lb, "silence", joint=2)

@@ -185,6 +185,7 @@ class _Node:
         self.missed = 0
         self.miss_counted = False     # the last check counted a miss (undone if the answer was on the bus in time)
         self.late = 0                 # TPDOs of the previous SYNC read after the check (stamped before this SYNC)
+        self.partial = 0              # the TPDOs of the missed SYNC that had been read by the check
         self.raw: dict[str, int] = {}
         self.statusword = 0
         self.state = State.UNKNOWN
@@ -195,6 +196,7 @@ class _Node:
         self.faulted = False          # this node's data must not be used (fault, EMCY, lost) until reset
         self.last_frame = -math.inf
         self.last_heartbeat = -math.inf
+        self.heartbeat_stamp = 0.0    # bus timestamp of the last heartbeat (0: the bus gives none)
         self.booted = False
         self.reset_deadline = -math.inf
         self.armed = False            # PDO supervision starts at the node's first complete answer
@@ -274,6 +276,7 @@ class CanBridge:
         self.bus_errors = 0
         self.stalled_cycles = 0        # SYNCs in a row that no node answered
         self._t_sync_stamp = 0.0       # time.time() of the latest SYNC
+        self._rx_stamp = 0.0           # bus timestamp of the newest frame the receive path has handled
         self.bus_state = "active"
         self._send_failures = 0
         self._sample_done = False
@@ -327,6 +330,8 @@ class CanBridge:
         with self._lock:
             for n in self.nodes:
                 n.last_heartbeat = now       # the heartbeat consumer starts counting now
+                if n.heartbeat_stamp > 0.0:
+                    n.heartbeat_stamp = time.time()   # the same instant in the bus's timestamp domain
                 n.last_frame = now
         self.log("NMT start (operational)")
         self._send(can.Message(arbitration_id=0x000, data=bytes([NMT_START, 0]), is_extended_id=False))
@@ -508,17 +513,20 @@ class CanBridge:
             elif n.got == n.full_mask:
                 n.missed = 0
                 n.miss_counted = False
+                n.partial = 0
                 if n is self.hub:
                     n.got = 0          # the hub answers every hub_every-th SYNC: count its sets, not cycles
             elif not observed:
                 n.miss_counted = False     # an unobserved cycle counts in stalled_cycles, not against the node
+                n.partial = 0
             else:
                 n.missed += 1
                 n.miss_counted = True
+                n.partial = n.got
                 if n.missed >= allowed and not n.lost:
                     n.lost = True
                     self._trip(f"{n.name} (node {n.node_id}) lost: no PDO answer to {n.missed} SYNC(s)", n)
-            if now - n.last_heartbeat > c.heartbeat_timeout and not n.lost:
+            if self._heartbeat_lost(n, now) and not n.lost:
                 n.lost = True
                 self._trip(f"{n.name} (node {n.node_id}) lost: no heartbeat for "
                            f"{now - n.last_heartbeat:.3f} s (timeout {c.heartbeat_timeout:.3f} s)", n)
@@ -526,6 +534,20 @@ class CanBridge:
                     and now > n.reset_deadline):
                 self._trip(f"{n.name} (node {n.node_id}) still in FAULT after the fault reset "
                            f"(error code 0x{n.error_code:04X})", n)
+
+    def _heartbeat_lost(self, n: _Node, now: float) -> bool:
+        """Heartbeat consumer: no heartbeat from ``n`` for ``heartbeat_timeout``. On a bus with frame timestamps
+        (SocketCAN, the virtual bus) it also needs evidence that the receive path is not merely behind: a frame put
+        on the bus more than the timeout after ``n``'s last heartbeat has been handled (frames are read in bus
+        order, so ``n``'s heartbeats up to then have been read too). A bridge process that was descheduled for
+        longer than the timeout then does not take the heartbeats still waiting in its receive queue for lost
+        ones. If nothing newer arrives at all, every PDO has stopped too and ``max_stalled_cycles`` trips."""
+        timeout = self.config.heartbeat_timeout
+        if now - n.last_heartbeat <= timeout:
+            return False
+        if n.heartbeat_stamp > 0.0:
+            return self._rx_stamp - n.heartbeat_stamp > timeout
+        return True
 
     def _decide(self, now: float) -> Decision:
         ready = all(d.state == State.OPERATION_ENABLED and not d.faulted for d in self.drives)
@@ -651,6 +673,8 @@ class CanBridge:
         sample = imu = feet = None
         with self._lock:
             n.last_frame = now
+            if msg.timestamp > self._rx_stamp:
+                self._rx_stamp = msg.timestamp
             if kind == "tpdo":
                 layout = n.tpdos[k]
                 try:
@@ -666,10 +690,13 @@ class CanBridge:
                     # on the bus before the latest SYNC: an answer to the previous SYNC that this thread read
                     # after the check (receive lag, not a bus miss): it undoes that miss, it does not answer
                     # the latest SYNC. (Buses without timestamps, e.g. the TCP relay, give 0: not used.)
+                    # (with the part of that answer the check had already read: the TPDOs of one answer may
+                    # straddle the check)
                     n.late |= 1 << k
-                    if n.late == n.full_mask and n.miss_counted and not n.lost:
+                    if (n.late | n.partial) == n.full_mask and n.miss_counted and not n.lost:
                         n.missed -= 1
                         n.miss_counted = False
+                        n.partial = 0
                 else:
                     n.got |= 1 << k
                     if n.got == n.full_mask:
@@ -695,6 +722,7 @@ class CanBridge:
                 state = msg.data[0] & 0x7F
                 n.nmt_state = state
                 n.last_heartbeat = now
+                n.heartbeat_stamp = msg.timestamp
                 if state == 0:
                     n.booted = True
                     self._boot_cv.notify_all()

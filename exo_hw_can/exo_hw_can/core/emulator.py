@@ -6,6 +6,11 @@ here (ENV.md "CAN"): NMT reset with boot-up, the CiA 402 state machine (cia402.D
 handling and TPDO-on-SYNC from the PDO mapping the master configured by SDO (0x14xx/0x16xx/0x18xx/0x1Axx),
 EMCY, and fault injection for the tests (drive fault with/without EMCY, silence, heartbeat loss, bus errors).
 Joint motion comes from a Plant (plant.py) stepped once per SYNC with the torques the drives apply.
+
+On a ``SynchronousVirtualBus`` (syncbus.py, what build_loopback and the drive_emulator node use) every frame is
+handled in the sender's call: a SYNC is answered with the TPDOs before the SYNC producer's ``send`` returns, as real
+drives answer within the cycle, whatever the scheduler and the GIL do. On any other python-can bus the frames are
+read by canopen's Notifier thread as usual. Heartbeats come from canopen's producer (a timer thread per node).
 """
 
 from __future__ import annotations
@@ -33,6 +38,7 @@ from .bridge import (
 )
 from .pdo import PDO_NOT_VALID, STRUCT_CODE
 from .plant import Plant
+from .syncbus import SynchronousVirtualBus
 from .units import JointUnits
 
 
@@ -249,10 +255,19 @@ class DriveNetworkEmulator:
         self.network.listeners.append(_EmuListener(self))
         self._worker: _PlantWorker | None = _PlantWorker(self) if threaded_plant else None
 
+    @property
+    def synchronous(self) -> bool:
+        """True when frames are handled in the sender's call (SynchronousVirtualBus), not by a receive thread."""
+        return isinstance(self.bus, SynchronousVirtualBus)
+
     def start(self) -> "DriveNetworkEmulator":
         if self._worker is not None:
             self._worker.start()
-        self.network.connect()
+        if self.synchronous:
+            for listener in self.network.listeners:     # canopen's (SDO server, NMT) first, then the PDO glue
+                self.bus.add_listener(listener)
+        else:
+            self.network.connect()
         return self
 
     @property
@@ -265,6 +280,8 @@ class DriveNetworkEmulator:
             self._worker.stop()
         for n in self.nodes:
             n.node.nmt.stop_heartbeat()
+        if self.synchronous:
+            self.bus.remove_handlers()
         if self.network.notifier is not None:
             self.network.notifier.stop(1.0)
             self.network.notifier = None

@@ -20,6 +20,7 @@ from .bustrace import BusTrace, SafeStateMeasure
 from .emulator import DriveNetworkEmulator
 from .plant import JointInertiaPlant, Plant
 from .safety import LastHopSafety, SafetyConfig
+from .syncbus import SynchronousVirtualBus
 from .units import JointUnits
 
 
@@ -122,11 +123,15 @@ def build_loopback(config: BridgeConfig | None = None, safety: LastHopSafety | N
                    plant: Plant | None = None, start: bool = True, run: bool = True, channel: str | None = None,
                    log=lambda s: None, trace: bool = False, **callbacks) -> Loopback:
     """Emulator + bridge on a fresh virtual channel; ``start`` runs the start-up, ``run`` starts the cycle;
-    ``trace`` records every frame on the channel (``Loopback.trace``, ``Loopback.safe_state_periods``)."""
+    ``trace`` records every frame on the channel (``Loopback.trace``, ``Loopback.safe_state_periods``).
+
+    The emulated drives sit on a SynchronousVirtualBus: they answer each SYNC (and take each RPDO, SDO and NMT
+    frame) in the bridge's own ``send`` call, so their answers are on the bus within the cycle, deterministically.
+    The bridge reads its ordinary virtual connection from its receive thread, as it reads SocketCAN."""
     config = config or default_config()
     channel = channel or f"exo-{uuid.uuid4().hex[:8]}"
-    bus_trace = can.Bus(interface="virtual", channel=channel) if trace else None   # first: sees each frame first
-    bus_emu = can.Bus(interface="virtual", channel=channel)
+    bus_emu = SynchronousVirtualBus(channel)     # opens the channel: its answers reach the others after the frame
+    bus_trace = can.Bus(interface="virtual", channel=channel) if trace else None
     bus_bridge = can.Bus(interface="virtual", channel=channel)
     drives = [(JOINT_NAMES.index(d.joint), d.node_id, d.units) for d in config.drives]
     emu = DriveNetworkEmulator(bus_emu, drives, config.drive_eds, plant or JointInertiaPlant(), rate=config.rate,
