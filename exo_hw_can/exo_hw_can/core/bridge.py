@@ -527,9 +527,7 @@ class CanBridge:
                     n.lost = True
                     self._trip(f"{n.name} (node {n.node_id}) lost: no PDO answer to {n.missed} SYNC(s)", n)
             if self._heartbeat_lost(n, now) and not n.lost:
-                n.lost = True
-                self._trip(f"{n.name} (node {n.node_id}) lost: no heartbeat for "
-                           f"{now - n.last_heartbeat:.3f} s (timeout {c.heartbeat_timeout:.3f} s)", n)
+                self._heartbeat_trip(n, now)
             if (n.state in cia402.FAULT_STATES and n is not self.hub and not n.faulted
                     and now > n.reset_deadline):
                 self._trip(f"{n.name} (node {n.node_id}) still in FAULT after the fault reset "
@@ -537,17 +535,25 @@ class CanBridge:
 
     def _heartbeat_lost(self, n: _Node, now: float) -> bool:
         """Heartbeat consumer: no heartbeat from ``n`` for ``heartbeat_timeout``. On a bus with frame timestamps
-        (SocketCAN, the virtual bus) it also needs evidence that the receive path is not merely behind: a frame put
-        on the bus more than the timeout after ``n``'s last heartbeat has been handled (frames are read in bus
-        order, so ``n``'s heartbeats up to then have been read too). A bridge process that was descheduled for
-        longer than the timeout then does not take the heartbeats still waiting in its receive queue for lost
-        ones. If nothing newer arrives at all, every PDO has stopped too and ``max_stalled_cycles`` trips."""
+        (SocketCAN, the virtual bus) this is counted in bus time: a frame put on the bus more than the timeout
+        after ``n``'s last heartbeat has been handled (frames are read in bus order, so ``n``'s heartbeats up to
+        then have been read too). A bridge process that was descheduled for longer than the timeout then does not
+        take the heartbeats still waiting in its receive queue for lost ones. The receive path checks this at
+        every frame; if nothing newer arrives at all, every PDO has stopped too and ``max_stalled_cycles`` trips.
+        Buses without timestamps (the TCP relay) fall back to the bridge's clock."""
         timeout = self.config.heartbeat_timeout
-        if now - n.last_heartbeat <= timeout:
-            return False
         if n.heartbeat_stamp > 0.0:
             return self._rx_stamp - n.heartbeat_stamp > timeout
-        return True
+        return now - n.last_heartbeat > timeout
+
+    def _heartbeat_trip(self, n: _Node, now: float) -> None:
+        n.lost = True
+        if n.heartbeat_stamp > 0.0:
+            age = f"{self._rx_stamp - n.heartbeat_stamp:.3f} s of bus time"
+        else:
+            age = f"{now - n.last_heartbeat:.3f} s"
+        self._trip(f"{n.name} (node {n.node_id}) lost: no heartbeat for {age} "
+                   f"(timeout {self.config.heartbeat_timeout:.3f} s)", n)
 
     def _decide(self, now: float) -> Decision:
         ready = all(d.state == State.OPERATION_ENABLED and not d.faulted for d in self.drives)
@@ -732,6 +738,12 @@ class CanBridge:
                     n.seen_operational = True
                 elif self.operational and n.seen_operational and not n.faulted:
                     self._trip(f"{n.name} (node {n.node_id}) left NMT operational (state {state})", n)
+            if self.operational and msg.timestamp > 0.0:
+                # the heartbeat consumer in bus time, as soon as a frame shows that a deadline has passed
+                for m in self.nodes:
+                    if not m.lost and m.heartbeat_stamp > 0.0 and \
+                            msg.timestamp - m.heartbeat_stamp > self.config.heartbeat_timeout:
+                        self._heartbeat_trip(m, now)
         if sample is not None:
             self.on_sample(sample)
         if imu is not None and self.on_imu is not None:
