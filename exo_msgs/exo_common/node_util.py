@@ -6,6 +6,7 @@ value, destroy the node and shut rclpy down in ``finally``.
 
 from __future__ import annotations
 
+import signal
 import sys
 from typing import Any, Callable
 
@@ -14,6 +15,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.signals import SignalHandlerOptions
 from rclpy.task import Future
 
 #: sensor data on the hot path: best effort, depth 1 (DESIGN.md).
@@ -59,29 +61,90 @@ def declare(node: Node, name: str, default: Any, description: str, *, lo: float 
     return value
 
 
-def run_node(factory: Callable[[], Node], args: list[str] | None = None, executor_cls=None) -> int:
-    """Create the node, spin it until Ctrl-C/SIGTERM, always clean up. Returns a process exit code."""
-    rclpy.init(args=args if args is not None else sys.argv)
+#: executors a node can spin on (parameter ``executor`` of every node started by :func:`run_node`)
+EXECUTORS: tuple[str, ...] = ("events", "single_threaded")
+#: [s] longest wait of one spin round: bounds the reaction to a signal or a shutdown when idle
+SPIN_TIMEOUT = 0.1
+
+
+def make_executor(kind: str, context=None):
+    """``events``: rclpy.experimental.EventsExecutor (callbacks dispatched from C++ as events arrive, no wait set
+    rebuilt in Python per callback); ``single_threaded``: rclpy's SingleThreadedExecutor.
+
+    Measured here (rclpy 7.1.6, 10 raw JointState subscriptions at 333 Hz each, on loopback): 23 us of
+    CPU per message with ``events`` against 180 us with ``single_threaded`` spun by ``spin_once``, which also lost a
+    quarter of the messages (docs/rates.md)."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == "single_threaded":
+        from rclpy.executors import SingleThreadedExecutor
+        return SingleThreadedExecutor(context=context)
+    raise ParameterError(f"parameter 'executor' = {kind!r}: must be one of {', '.join(EXECUTORS)}")
+
+
+class StopRequest:
+    """SIGINT/SIGTERM only set a flag that the spin loop reads between rounds. rclpy's own handlers would raise
+    KeyboardInterrupt inside whichever callback is running (the EventsExecutor then logs it as a callback failure)
+    or shut the context down under a callback that is publishing. Use with
+    ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``."""
+
+    def __init__(self) -> None:
+        self.signal: str | None = None
+        self._previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def _on_signal(self, signum, _frame) -> None:
+        self.signal = signal.Signals(signum).name
+
+    def __call__(self) -> bool:
+        return self.signal is not None
+
+    def restore(self) -> None:
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+
+def spin_until(executor, context, should_stop: Callable[[], bool] = lambda: False,
+               timeout_sec: float = SPIN_TIMEOUT) -> None:
+    """Spin until ``should_stop()`` (checked every ``timeout_sec``) or the context shuts down.
+
+    Rounds of ``spin_until_future_complete(never, timeout)`` rather than ``spin()``: with rclpy 7.1.6 the
+    EventsExecutor's ``spin()`` without a timeout keeps 40-60 % of a core busy while idle and returns neither on
+    SIGINT/SIGTERM nor on context shutdown; with a timeout it idles at < 1 %, returns on both, and one round
+    dispatches all callbacks of ``timeout_sec`` inside C++. The same loop serves the SingleThreadedExecutor."""
+    never = Future()
+    while context.ok() and not should_stop():
+        executor.spin_until_future_complete(never, timeout_sec=timeout_sec)
+
+
+def run_node(factory: Callable[[], Node], args: list[str] | None = None, executor: str = "single_threaded") -> int:
+    """Create the node, spin it until Ctrl-C/SIGTERM or until it shuts its context down, always clean up.
+
+    Every node started this way has a read-only parameter ``executor`` (``events`` | ``single_threaded``; the
+    default is the node's choice, ``executor``). Returns a process exit code: 0, or 2 for a bad parameter."""
+    stop = StopRequest()
+    rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
+    ex = None
     code = 0
     try:
         node = factory()
-        if executor_cls is None:
-            rclpy.spin(node)
-        else:
-            ex = executor_cls()
-            ex.add_node(node)
-            # EventsExecutor.spin() idles at 40-60 % CPU and ignores signals and shutdown here (rclpy 7.1.6):
-            # spin in bounded rounds instead, which every executor supports
-            never = Future()
-            while rclpy.ok(context=node.context):
-                ex.spin_until_future_complete(never, timeout_sec=0.1)
+        kind = declare(node, "executor", executor, "executor this node spins on: events "
+                       "(rclpy.experimental.EventsExecutor) or single_threaded", choices=EXECUTORS, read_only=True)
+        ex = make_executor(kind, node.context)
+        ex.add_node(node)
+        spin_until(ex, node.context, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ParameterError as exc:
         print(f"[error] {exc}", file=sys.stderr)
         code = 2
     finally:
+        if ex is not None:
+            try:
+                ex.shutdown()
+            except Exception as exc:  # closing must never hide the original error
+                print(f"[warn] executor shutdown failed: {exc}", file=sys.stderr)
         if node is not None:
             close = getattr(node, "close", None)
             if callable(close):
@@ -94,6 +157,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, executo
             rclpy.try_shutdown()
         except Exception:  # try_shutdown can race the signal handler (ENV.md)
             pass
+        stop.restore()
     return code
 
 

@@ -288,7 +288,7 @@ class AdmittanceNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(AdmittanceNode, args)
+    return run_node(AdmittanceNode, args, executor="events")
 
 
 if __name__ == "__main__":

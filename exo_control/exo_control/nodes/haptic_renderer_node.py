@@ -153,7 +153,7 @@ _ZERO5 = (0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(HapticRendererNode, args)
+    return run_node(HapticRendererNode, args, executor="events")
 
 
 if __name__ == "__main__":

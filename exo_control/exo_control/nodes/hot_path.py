@@ -36,22 +36,25 @@ rclpy is shut down; exit code 0.
 
 from __future__ import annotations
 
-import signal
 import sys
 from typing import Any, Callable
 
 import rclpy
-from exo_common.node_util import ParameterError, declare
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from exo_common.node_util import (
+    EXECUTORS,
+    SPIN_TIMEOUT,
+    ParameterError,
+    StopRequest,
+    declare,
+    make_executor,
+    spin_until,
+)
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from rclpy.task import Future
 
 NODE_NAME = "hot_path"
 CONTROLLERS: tuple[str, ...] = ("wecc", "simplified", "no_drive")
-EXECUTORS: tuple[str, ...] = ("events", "single_threaded")
-#: [s] longest wait of one spin_once: bounds the reaction to a signal when idle
-SPIN_TIMEOUT = 0.1
 
 
 def controller_class(name: str) -> type[Node]:
@@ -77,17 +80,6 @@ def composed_node_classes(controller: str) -> list[type[Node]]:
     from exo_control.nodes.haptic_renderer_node import HapticRendererNode
 
     return [controller_class(controller), HapticRendererNode, EstimatorNode, GaitStateNode]
-
-
-def make_executor(kind: str, context=None):
-    """``events``: rclpy.experimental.EventsExecutor (callbacks dispatched from C++ on each event, no wait-set
-    rebuild per spin); ``single_threaded``: rclpy's SingleThreadedExecutor."""
-    if kind == "events":
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=context)
-    if kind == "single_threaded":
-        return SingleThreadedExecutor(context=context)
-    raise ParameterError(f"parameter 'executor' = {kind!r}: must be one of {', '.join(EXECUTORS)}")
 
 
 class HotPathNode(Node):
@@ -132,10 +124,7 @@ class HotPath:
         neither on SIGINT/SIGTERM nor on context shutdown; with a timeout it idles at < 1 %, returns on both, and
         one round dispatches all callbacks of ``timeout_sec`` inside C++ (``spin_once`` would return to Python after
         each callback). The same loop serves the SingleThreadedExecutor."""
-        context = self.host.context
-        never = Future()
-        while context.ok() and not should_stop():
-            self.executor.spin_until_future_complete(never, timeout_sec=timeout_sec)
+        spin_until(self.executor, self.host.context, should_stop, timeout_sec)
 
     def close(self) -> None:
         """Stop the executor, close and destroy every node (reverse order). Safe to call twice."""
@@ -154,26 +143,6 @@ class HotPath:
                 except Exception as exc:
                     print(f"[warn] {node.get_name()}: close failed: {exc}", file=sys.stderr)
             node.destroy_node()
-
-
-class StopRequest:
-    """SIGINT/SIGTERM only set a flag that the spin loop reads between callbacks. rclpy's own handlers would raise
-    KeyboardInterrupt inside whichever callback is running (the EventsExecutor then logs it as a callback failure)
-    or shut the context down under a callback that is publishing."""
-
-    def __init__(self) -> None:
-        self.signal: str | None = None
-        self._previous = {sig: signal.signal(sig, self._on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
-
-    def _on_signal(self, signum, _frame) -> None:
-        self.signal = signal.Signals(signum).name
-
-    def __call__(self) -> bool:
-        return self.signal is not None
-
-    def restore(self) -> None:
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -27,7 +27,7 @@ class NoDriveNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(NoDriveNode, args)
+    return run_node(NoDriveNode, args, executor="events")
 
 
 if __name__ == "__main__":

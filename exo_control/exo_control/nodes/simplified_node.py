@@ -41,7 +41,7 @@ class SimplifiedNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(SimplifiedNode, args)
+    return run_node(SimplifiedNode, args, executor="events")
 
 
 if __name__ == "__main__":

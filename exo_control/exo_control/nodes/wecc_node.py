@@ -57,7 +57,7 @@ class WeccNode(ControllerNode):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(WeccNode, args)
+    return run_node(WeccNode, args, executor="events")
 
 
 if __name__ == "__main__":

@@ -214,7 +214,7 @@ class EstimatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(EstimatorNode, args)
+    return run_node(EstimatorNode, args, executor="events")
 
 
 if __name__ == "__main__":

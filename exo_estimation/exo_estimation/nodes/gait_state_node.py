@@ -160,7 +160,7 @@ class GaitStateNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(GaitStateNode, args)
+    return run_node(GaitStateNode, args, executor="events")
 
 
 if __name__ == "__main__":

@@ -635,7 +635,7 @@ def _muscle_dict(path: str) -> dict:
 
 
 def main(args=None) -> int:
-    return run_node(SimNode, args)
+    return run_node(SimNode, args, executor="events")
 
 
 if __name__ == "__main__":

@@ -8,10 +8,12 @@ import sys
 from typing import Callable
 
 import rclpy
+from exo_common.node_util import EXECUTORS, StopRequest, declare, make_executor, spin_until
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from exo_tools.core.bag import INFINITE
@@ -83,34 +85,40 @@ def qos_to_rclpy(q: Qos, depth: int | None = None) -> QoSProfile:
                       avoid_ros_namespace_conventions=q.avoid_ros_namespace_conventions, **kwargs)
 
 
-def init_or_explain(args: list[str] | None) -> bool:
+def init_or_explain(args: list[str] | None, **kwargs) -> bool:
     """``rclpy.init``; bad ROS arguments (e.g. an unparsable ``-p``) give one clear line instead of a traceback."""
     from rclpy._rclpy_pybind11 import RCLError
 
     try:
-        rclpy.init(args=args if args is not None else sys.argv)
+        rclpy.init(args=args if args is not None else sys.argv, **kwargs)
     except RCLError as exc:
         print(f"[error] invalid ROS arguments: {str(exc).split(', at /')[0]}", file=sys.stderr, flush=True)
         return False
     return True
 
 
-def run_until_done(factory: Callable[[], Node], args: list[str] | None = None, period: float = 0.1) -> int:
+def run_until_done(factory: Callable[[], Node], args: list[str] | None = None, executor: str = "events") -> int:
     """Create the node and spin until it sets ``node.done`` (or Ctrl-C/SIGTERM); returns ``node.exit_code``.
 
     A :class:`NodeExit` from the constructor prints ``[error] ...`` and returns its code, without a traceback.
-    The node's ``close()`` (if any) always runs, also on Ctrl-C/SIGTERM.
+    The node's ``close()`` (if any) always runs, also on Ctrl-C/SIGTERM. The node gets a read-only parameter
+    ``executor`` (exo_common.node_util.make_executor; default ``events``: a recorder of ten 333 Hz topics costs
+    about a fifth of the CPU it costs on a SingleThreadedExecutor).
     """
-    if not init_or_explain(args):
+    stop = StopRequest()
+    if not init_or_explain(args, signal_handler_options=SignalHandlerOptions.NO):
+        stop.restore()
         return 2
     node = None
+    ex = None
     code = 0
     try:
         node = factory()
-        executor = SingleThreadedExecutor()
-        executor.add_node(node)
-        while rclpy.ok() and not getattr(node, "done", False):
-            executor.spin_once(timeout_sec=period)
+        kind = declare(node, "executor", executor, "executor this node spins on: events "
+                       "(rclpy.experimental.EventsExecutor) or single_threaded", choices=EXECUTORS, read_only=True)
+        ex = make_executor(kind, node.context)
+        ex.add_node(node)
+        spin_until(ex, node.context, lambda: stop() or getattr(node, "done", False))
         code = int(getattr(node, "exit_code", 0))
     except (KeyboardInterrupt, ExternalShutdownException):
         code = int(getattr(node, "exit_code", 0)) if node is not None else 0
@@ -125,6 +133,11 @@ def run_until_done(factory: Callable[[], Node], args: list[str] | None = None, p
         print(f"[error] {exc}", file=sys.stderr, flush=True)
         code = 2
     finally:
+        if ex is not None:
+            try:
+                ex.shutdown()
+            except Exception as exc:  # closing must never hide the original error
+                print(f"[warn] executor shutdown failed: {exc}", file=sys.stderr, flush=True)
         if node is not None:
             close = getattr(node, "close", None)
             if callable(close):
@@ -139,4 +152,5 @@ def run_until_done(factory: Callable[[], Node], args: list[str] | None = None, p
             rclpy.try_shutdown()
         except Exception:  # try_shutdown can race the signal handler (ENV.md)
             pass
+        stop.restore()
     return code
