@@ -234,6 +234,17 @@ class ExoSim:
         self.k_contact = c.contact_stiffness
         self.c_gain = 1.0 / (c.contact_stiffness * h + c.contact_damping) if c.contact_stiffness > 0 else 0.0
         self.c_compliance = self.c_gain / h
+        # fast path (``_substeps_fast``): its per-tick constants in one tuple, the ankle Jacobian rows [x, y] of
+        # both ankles in one 4x7 buffer (the double-stance KKT rows as they are), and the ankle positions as views
+        # into data.oMf (pinocchio returns references into Data, which lives as long as the plant)
+        fl, fr = self.plant.ankle_frames
+        self._J4 = np.zeros((4, 7))
+        self._J4l, self._J4r = self._J4[0:2], self._J4[2:4]
+        self._ankle_p = (self.data.oMf[fl].translation, self.data.oMf[fr].translation)
+        self._fast_consts = (self.model, self.data, h, self.substeps, self.Kh7, self.Bh7, h * self.Kh7, self.D7,
+                             self.c07, self.c17, self.hc07, self.arm_c, self.inv_vs, self.has_friction, fl, fr,
+                             *self._ankle_p, -self.k_contact * self.c_gain, 1.0 / h, self.c_compliance, self.mu,
+                             self.G / h)
         if self.cuffs:
             self.Kc = np.asarray(c.cuff_stiffness, float)
             self.Dc = np.asarray(c.cuff_damping, float)
@@ -622,39 +633,34 @@ class ExoSim:
         are folded into per-tick vectors, and while every active contact sticks, the implicit contact step is
         one pinocchio KKT solve (forwardDynamics: M̃ a + nle = f + Jᵀ λ, J a = −γ − R λ, with a = (v⁺ − v)/h,
         γ = (J v − b)/h and R the contact compliance). Any slip, release or touch-down is resolved by the
-        general active-set solver (``_contacts``). Scalars are plain Python floats here (numpy scalar indexing
-        costs more than the arithmetic). Returns the tick sums of (human feedback torque, friction, link torque)."""
-        model, data, h, n = self.model, self.data, self.h, self.substeps
-        Kh7 = self.Kh7
-        hum0 = Kh7 * self._qr + self.Bh7 * self._vr    # human PD at the tick start, + feedforward
+        general active-set solver (``_contacts``). One computeAllTerms per substep gives M̃ (with this substep's
+        armature, so the friction slope is set first), nle, the joint Jacobians and placements; getFrameJacobian
+        then writes each ankle's placement into data.oMf (read through the views ``_ankle_p``) and the KKT solve
+        reuses M̃ and nle. Scalars are plain Python floats here (numpy scalar indexing costs more than the
+        arithmetic). Returns the tick sums of (human feedback torque, friction, link torque)."""
+        (model, data, h, n, Kh7, Bh7, hKh7, D7, c0, c17, hc0, armc, inv_vs, friction, fl, fr, pl, pr, cg, inv_h,
+         compliance, mu, G_h) = self._fast_consts
+        hum0 = Kh7 * self._qr + Bh7 * self._vr         # human PD at the tick start, + feedforward
         hum0[2:] += ff
         Fk = hum0.copy()
         Fk[3:] += tau_m
-        hF1 = (h * Kh7) * self._vr                     # reference advance per substep
-        D7 = self.D7                                   # human B + implicit h K + viscous friction, folded
-        c0, hc0, armc, inv_vs = self.c07, self.hc07, self.arm_c, self.inv_vs
-        friction = self.has_friction
-        fl, fr = self.plant.ankle_frames
-        oMf = data.oMf
-        jac, lwa, fdyn = pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, pin.forwardDynamics
-        kin, frames_upd = pin.computeJointJacobians, pin.updateFramePlacements
-        active, slip, mu = self.active, self.slip, self.mu
-        cg = -self.k_contact * self.c_gain
-        inv_h = 1.0 / h
-        compliance = self.c_compliance
+        hF1 = hKh7 * self._vr                          # reference advance per substep
+        active, slip, anchor = self.active, self.slip, self.anchor
+        J4, Jl, Jr = self._J4, self._J4l, self._J4r   # ankle Jacobian rows [x, y] left, right (views of J4)
+        cat, jac, lwa, kkt, aba = pin.computeAllTerms, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, \
+            pin.forwardDynamics, pin.aba
         grf = [0.0, 0.0, 0.0, 0.0]                     # impulse sums [lx, ly, rx, ry] of the KKT steps
-        q_sum = np.zeros(7)
-        v_sum = np.zeros(7)
         th_sum = np.zeros(7)
         pk_sum = np.zeros(7) if self.passive else None
-        v0 = self.v
+        v0 = q_sum = v_sum = None
         q, v = self.q, self.v
-        Jl = Jr = None
         for k in range(n):
-            kin(model, data, q)
-            frames_upd(model, data)
-            Jl = jac(model, data, fl, lwa)[:2]
-            Jr = jac(model, data, fr, lwa)[:2]
+            if friction:
+                th = np.tanh(v * inv_vs)
+                model.armature = armc - hc0 * (th * th)   # implicit friction slope h c0 (1 - tanh²) / v_s
+            cat(model, data, q, v)
+            Jl[:] = jac(model, data, fl, lwa)[:2]
+            Jr[:] = jac(model, data, fr, lwa)[:2]
             # f = human PD + ff − friction − h K v (implicit part) + motor, as generalized forces (7)
             if k:
                 Fk += hF1
@@ -665,15 +671,13 @@ class ExoSim:
                 f += pk
                 pk_sum += pk
             if friction:
-                th = np.tanh(v * inv_vs)
                 f -= c0 * th
                 th_sum += th
-                model.armature = armc - hc0 * (th * th)
             # --- contact: the KKT step while every active contact sticks --------------------------------------
             a = None
             if not (slip[0] or slip[1]):
-                px0, py0, _ = oMf[fl].translation.tolist()
-                px1, py1, _ = oMf[fr].translation.tolist()
+                px0, py0, _ = pl.tolist()
+                px1, py1, _ = pr.tolist()
                 la, ra = active[0], active[1]
                 # touch-down: the general solver's test p_y + h J_y v_free <= 0, with v_free = v + h a_free, made
                 # only for a swing ankle near the belt (h² J_y a_free is far below the margin)
@@ -682,58 +686,56 @@ class ExoSim:
                     near.append((py1, Jr))
                 touchdown = False
                 if near:
-                    v_free = v + h * pin.aba(model, data, q, v, f)
+                    v_free = v + h * aba(model, data, q, v, f)
                     touchdown = any(py + h * float(Jc[1] @ v_free) <= 0.0 for py, Jc in near)
                 if not touchdown:
                     if la and ra:
-                        a0, a1 = self.anchor.tolist()
-                        J = np.concatenate((Jl, Jr))
-                        b = (cg * (px0 - a0), cg * py0, cg * (px1 - a1), cg * py1)
-                    elif la:
-                        J = Jl
-                        b = (cg * (px0 - float(self.anchor[0])), cg * py0)
-                    elif ra:
-                        J = Jr
-                        b = (cg * (px1 - float(self.anchor[1])), cg * py1)
-                    else:
-                        J = None
-                    if J is None:       # flight, no touch-down in this substep
-                        a = pin.aba(model, data, q, v, f)
-                    else:
-                        a = fdyn(model, data, q, v, f, J, (J @ v - b) * inv_h, compliance)
-                        lam = data.lambda_c.tolist()
-                        for r in range(0, len(lam), 2):
-                            lt, ln = lam[r], lam[r + 1]
-                            if ln < 0.0 or abs(lt) > mu * ln:
-                                a = None        # slip or release: the general solver decides
-                                break
-                        if a is not None:
-                            r = 0
-                            for i in (0, 1):
-                                if active[i]:
-                                    grf[2 * i] += lam[r] * h
-                                    grf[2 * i + 1] += lam[r + 1] * h
-                                    r += 2
+                        a0, a1 = anchor.tolist()
+                        a = kkt(model, data, f, J4, (J4 @ v - (cg * (px0 - a0), cg * py0, cg * (px1 - a1),
+                                                              cg * py1)) * inv_h, compliance)
+                        lt0, ln0, lt1, ln1 = data.lambda_c.tolist()
+                        if ln0 < 0.0 or abs(lt0) > mu * ln0 or ln1 < 0.0 or abs(lt1) > mu * ln1:
+                            a = None        # slip or release: the general solver decides
+                        else:
+                            grf[0] += lt0 * h
+                            grf[1] += ln0 * h
+                            grf[2] += lt1 * h
+                            grf[3] += ln1 * h
+                    elif la or ra:
+                        J, px, py, i = (Jl, px0, py0, 0) if la else (Jr, px1, py1, 1)
+                        a = kkt(model, data, f, J, (J @ v - (cg * (px - float(anchor[i])), cg * py)) * inv_h,
+                                compliance)
+                        lt, ln = data.lambda_c.tolist()
+                        if ln < 0.0 or abs(lt) > mu * ln:
+                            a = None
+                        else:
+                            grf[2 * i] += lt * h
+                            grf[2 * i + 1] += ln * h
+                    else:               # flight, no touch-down in this substep
+                        a = aba(model, data, q, v, f)
             if a is None:   # touch-down, slip or release: the general path for this substep
-                self._Jall[0:2] = Jl
-                self._Jall[2:4] = Jr
-                v_free = v + h * pin.aba(model, data, q, v, f)
+                self._Jall[:] = J4
+                v_free = v + h * aba(model, data, q, v, f)
                 a = (self._contacts(q, v_free, pin.computeMinverse(model, data, q), acc_grf) - v) * inv_h
-            q_sum += q
-            v_sum += v
+            if k:
+                q_sum += q
+                v_sum += v
+            else:
+                v0 = v
+                q_sum = q.copy()
+                v_sum = v.copy()
             v = v + h * a
             q = q + h * v
         self.q, self.v = q, v
-        self._Jall[0:2] = Jl        # the last substep's ankle Jacobians (``_loading_response`` reads them)
-        self._Jall[2:4] = Jr
+        self._Jall[:] = J4          # the last substep's ankle Jacobians (``_loading_response`` reads them)
         acc_grf += np.array(grf).reshape(2, 2)
         # tick sums from the substep sums: the human torque, friction (11), and the gauge τ_m − τ_f − G q̈
-        hum_sum = n * hum0 + (0.5 * n * (n - 1)) * hF1 - Kh7 * q_sum - self.Bh7 * v_sum
+        hum_sum = n * hum0 + (0.5 * n * (n - 1)) * hF1 - Kh7 * q_sum - Bh7 * v_sum
         if pk_sum is not None:
             hum_sum += pk_sum
         acc_h += hum_sum[2:]
-        tau_f_sum = (c0 * th_sum + self.c17 * v_sum)[3:]
-        link_acc = n * tau_m - tau_f_sum - (self.G / h) * (v[3:] - v0[3:])
+        tau_f_sum = (c0 * th_sum + c17 * v_sum)[3:]
+        link_acc = n * tau_m - tau_f_sum - G_h * (v[3:] - v0[3:])
         fb_sum = (acc_h - n * ff) * self.learn_mask
         return fb_sum, tau_f_sum, link_acc
 
