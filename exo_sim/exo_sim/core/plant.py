@@ -170,6 +170,10 @@ class ExoSim:
         self.stiction = c.stiction_factor
         self.v_stribeck = c.stiction_velocity
         self.tau_max = c.torque_limit if drives else 0.0
+        self._tau_lo, self._tau_hi = np.full(4, -self.tau_max), np.full(4, self.tau_max)
+        # fallen: the hip below fall_hip_height (not when hung by the backpack) or the backpack pitched too far
+        self._fall_y = -math.inf if c.suspended else c.fall_hip_height
+        self._fall_pitch = c.fall_pitch
         # human impedance on the 5 stance coordinates [theta0, LH, LK, RH, RK]
         self.Kh = np.concatenate(([c.human_backpack_stiffness], c.human_joint_stiffness)).astype(float)
         self.Bh = np.concatenate(([c.human_backpack_damping], c.human_joint_damping)).astype(float)
@@ -448,7 +452,8 @@ class ExoSim:
         cmd = np.asarray(torque_cmd, dtype=float).reshape(-1)
         if cmd.size != 4:
             raise ValueError(f"ExoSim.step: torque_cmd needs 4 entries (LH, LK, RH, RK), got {cmd.size}")
-        if not math.isfinite(float(cmd @ cmd)):
+        x0, x1, x2, x3 = cmd.tolist()
+        if not math.isfinite(x0 * x0 + x1 * x1 + x2 * x2 + x3 * x3):
             raise ValueError(f"ExoSim.step: non-finite torque command {cmd.tolist()}")
         if stim is not None and not isinstance(stim, StimInput):
             raise TypeError("ExoSim.step: stim must be None or a StimInput")
@@ -456,7 +461,7 @@ class ExoSim:
             applied, self.cmd_prev = self.cmd_prev, cmd.copy()
         else:
             applied = cmd
-        tau_m = np.minimum(np.maximum(applied, -self.tau_max), self.tau_max)   # np.clip costs 3x more
+        tau_m = np.minimum(np.maximum(applied, self._tau_lo), self._tau_hi)   # np.clip costs 3x more
         if stim is not None:
             self.stim_prev = stim
         muscle = self._muscle_step(self.stim_prev)
@@ -486,27 +491,29 @@ class ExoSim:
                 acc_f += tau_f
                 acc_link += tau_link
                 acc_fb += fb
-        self._learn(acc_fb / n * self.learn_mask)
+        if self.learn_rate > 0.0:
+            self._learn(acc_fb / n * self.learn_mask)
         self.ticks += 1
         self.t = self.ticks * self.dt
         inv = 1.0 / n
         grf = acc_grf * (inv / h)
-        if not math.isfinite(float(self.q @ self.q + self.v @ self.v)):
+        if not math.isfinite(float(self.q.dot(self.q) + self.v.dot(self.v))):
             # numerical failure: freeze at the last finite state and flag the trial as failed
             self.q, self.v = q_prev, v_prev
             self.fallen = True
             grf[:] = 0.0
         events = 0
         contact = (self.active[0], self.active[1])
-        for i in (0, 1):
-            if contact[i] and not self.contact_prev[i]:
-                events |= _HS[i]
-                self.heel_strikes[i] += 1
-            elif self.contact_prev[i] and not contact[i]:
-                events |= _TO[i]
-        self.contact_prev = contact
-        if (self.q[1] < self.config.fall_hip_height and not self.config.suspended) or \
-                abs(self.q[2]) > self.config.fall_pitch:
+        if contact != self.contact_prev:
+            for i in (0, 1):
+                if contact[i] and not self.contact_prev[i]:
+                    events |= _HS[i]
+                    self.heel_strikes[i] += 1
+                elif self.contact_prev[i] and not contact[i]:
+                    events |= _TO[i]
+            self.contact_prev = contact
+        _, y0, theta0 = self.q[:3].tolist()
+        if y0 < self._fall_y or abs(theta0) > self._fall_pitch:
             self.fallen = True
         tau_link = acc_link * inv
         self._make_truth(acc_int * inv, acc_h * inv, tau_m, acc_f * inv, muscle, grf[0], grf[1], tau_link, events)
@@ -681,18 +688,18 @@ class ExoSim:
                 la, ra = active[0], active[1]
                 # touch-down: the general solver's test p_y + h J_y v_free <= 0, with v_free = v + h a_free, made
                 # only for a swing ankle near the belt (h² J_y a_free is far below the margin)
-                near = [(py0, Jl)] if not la and py0 + h * float(Jl[1] @ v) <= _TOUCHDOWN_MARGIN else []
-                if not ra and py1 + h * float(Jr[1] @ v) <= _TOUCHDOWN_MARGIN:
+                near = [(py0, Jl)] if not la and py0 + h * float(Jl[1].dot(v)) <= _TOUCHDOWN_MARGIN else []
+                if not ra and py1 + h * float(Jr[1].dot(v)) <= _TOUCHDOWN_MARGIN:
                     near.append((py1, Jr))
                 touchdown = False
                 if near:
                     v_free = v + h * aba(model, data, q, v, f)
-                    touchdown = any(py + h * float(Jc[1] @ v_free) <= 0.0 for py, Jc in near)
+                    touchdown = any(py + h * float(Jc[1].dot(v_free)) <= 0.0 for py, Jc in near)
                 if not touchdown:
                     if la and ra:
                         a0, a1 = anchor.tolist()
-                        a = kkt(model, data, f, J4, (J4 @ v - (cg * (px0 - a0), cg * py0, cg * (px1 - a1),
-                                                              cg * py1)) * inv_h, compliance)
+                        a = kkt(model, data, f, J4, (J4.dot(v) - (cg * (px0 - a0), cg * py0, cg * (px1 - a1),
+                                                               cg * py1)) * inv_h, compliance)
                         lt0, ln0, lt1, ln1 = data.lambda_c.tolist()
                         if ln0 < 0.0 or abs(lt0) > mu * ln0 or ln1 < 0.0 or abs(lt1) > mu * ln1:
                             a = None        # slip or release: the general solver decides
@@ -703,7 +710,7 @@ class ExoSim:
                             grf[3] += ln1 * h
                     elif la or ra:
                         J, px, py, i = (Jl, px0, py0, 0) if la else (Jr, px1, py1, 1)
-                        a = kkt(model, data, f, J, (J @ v - (cg * (px - float(anchor[i])), cg * py)) * inv_h,
+                        a = kkt(model, data, f, J, (J.dot(v) - (cg * (px - float(anchor[i])), cg * py)) * inv_h,
                                 compliance)
                         lt, ln = data.lambda_c.tolist()
                         if ln < 0.0 or abs(lt) > mu * ln:

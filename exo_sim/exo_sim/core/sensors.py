@@ -44,10 +44,15 @@ class SensorModel:
         self._rng = rng
         self._i = _BLOCK
 
+    def _draw(self) -> None:
+        """The next block of noise rows, and per sensor its columns (row views; the IMU's as Python floats)."""
+        self._noise = b = self._rng.standard_normal((_BLOCK, _NCOL)) * self._std
+        self._cols = (b[:, 0:4], b[:, 4:8], b[:, 8].tolist(), b[:, 9].tolist(), b[:, 10:12], b[:, 12:14])
+        self._i = 0
+
     def _row(self) -> np.ndarray:
         if self._i >= _BLOCK:
-            self._noise = self._rng.standard_normal((_BLOCK, _NCOL)) * self._std
-            self._i = 0
+            self._draw()
         row = self._noise[self._i]
         self._i += 1
         return row
@@ -60,14 +65,10 @@ class SensorModel:
 
     def measure(self, t: float, q7: np.ndarray, v7: np.ndarray, tau_link: np.ndarray, grf_l: np.ndarray,
                 grf_r: np.ndarray) -> SensorSample:
-        n = self._row()
-        return SensorSample(
-            t=t,
-            q=self._quantize(q7[3:7], 1),
-            qd=v7[3:7] + n[4:8],
-            tau_joint=self._quantize(tau_link + n[0:4], 0),
-            pitch=float(q7[2] + n[8]),
-            pitch_rate=float(v7[2] + n[9]),
-            grf_left=grf_l + n[10:12],
-            grf_right=grf_r + n[12:14],
-        )
+        if self._i >= _BLOCK:
+            self._draw()
+        i = self._i
+        self._i = i + 1
+        n_gauge, n_qd, n_pitch, n_rate, n_gl, n_gr = self._cols
+        return SensorSample(t, self._quantize(q7[3:7], 1), v7[3:7] + n_qd[i], self._quantize(tau_link + n_gauge[i], 0),
+                            float(q7[2]) + n_pitch[i], float(v7[2]) + n_rate[i], grf_l + n_gl[i], grf_r + n_gr[i])
