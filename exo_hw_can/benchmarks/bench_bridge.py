@@ -43,16 +43,16 @@ CMD = [5.0, -3.0, 5.0, -3.0]
 
 def serve_emulator(port: int, rate: float) -> None:
     """Child process: the emulated drive network behind the TCP relay (no ROS)."""
-    import can  # noqa: PLC0415
     from exo_hw_can.core.emulator import DriveNetworkEmulator  # noqa: PLC0415
     from exo_hw_can.core.plant import JointInertiaPlant  # noqa: PLC0415
     from exo_hw_can.core.relay import SerialFrameRelay  # noqa: PLC0415
+    from exo_hw_can.core.syncbus import SynchronousVirtualBus  # noqa: PLC0415
     from exo_hw_can.core.units import JointUnits  # noqa: PLC0415
 
     sys.setswitchinterval(0.0005)
     cfg = default_config(rate)
-    a = can.Bus(interface="virtual", channel="bench-emu")
-    b = can.Bus(interface="virtual", channel="bench-emu")
+    a = SynchronousVirtualBus("bench-emu")                  # the drives answer in the relay thread's call
+    b = SynchronousVirtualBus("bench-emu", replying=False)  # the relay's end: forwards to the socket
     emu = DriveNetworkEmulator(a, [(i, i + 1, JointUnits()) for i in range(4)], cfg.drive_eds, JointInertiaPlant(),
                                rate=rate, hub_node_id=cfg.hub_node_id, hub_eds=cfg.hub_eds).start()
     relay = SerialFrameRelay(port, b).start()
@@ -117,7 +117,7 @@ def cycle_cost(n: int = 2000) -> dict:
 
 
 def run_rate(rate: float, seconds: float, cross: bool, port: int) -> dict:
-    cfg = default_config(rate, bus_load_ceiling=10.0, max_missed_cycles=3)
+    cfg = default_config(rate, bus_load_ceiling=10.0)     # the default supervision (2 / 10 / 0.15 s)
     budget_load = None
     child = None
     cmd_count = [0]

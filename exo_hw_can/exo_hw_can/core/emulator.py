@@ -234,7 +234,15 @@ class DriveNetworkEmulator:
 
     def __init__(self, bus: can.BusABC, drives: list[tuple[int, int, JointUnits]], drive_eds: str, plant: Plant,
                  rate: float = 500.0, hub_node_id: int = 0, hub_eds: str = "", hub_scales: dict | None = None,
-                 clock=time.monotonic, history: int = 20000, threaded_plant: bool = False) -> None:
+                 clock=time.monotonic, history: int = 20000, threaded_plant: bool = False,
+                 deferred_plant: bool = False) -> None:
+        """``threaded_plant``: the plant steps in a worker thread (a slow plant never delays an answer, steps are
+        merged when it falls behind). ``deferred_plant``: the SYNC handler only records the step, the owner runs
+        it with ``step_pending()`` after the answers are out, in its own thread (the relay after each chunk: one
+        busy thread in the process, no GIL hand-over to a plant thread before an answer). Else the plant steps
+        in the SYNC handler right after the TPDOs are sent."""
+        if threaded_plant and deferred_plant:
+            raise ValueError("threaded_plant and deferred_plant exclude each other")
         self.bus = bus
         self.plant = plant
         self.dt = 1.0 / rate
@@ -254,6 +262,9 @@ class DriveNetworkEmulator:
         self.last_sample = None
         self.network.listeners.append(_EmuListener(self))
         self._worker: _PlantWorker | None = _PlantWorker(self) if threaded_plant else None
+        self.deferred_plant = deferred_plant
+        self._pending_step: tuple[np.ndarray, float] | None = None
+        self._merged = 0
 
     @property
     def synchronous(self) -> bool:
@@ -273,7 +284,18 @@ class DriveNetworkEmulator:
     @property
     def dropped_steps(self) -> int:
         """SYNCs whose plant step was merged into a later one because the plant was still busy."""
-        return self._worker.dropped if self._worker is not None else 0
+        return self._worker.dropped if self._worker is not None else self._merged
+
+    def step_pending(self) -> bool:
+        """Run the plant step the last SYNC recorded (``deferred_plant``); False when none was pending."""
+        with self._lock:
+            pending, self._pending_step = self._pending_step, None
+        if pending is None:
+            return False
+        sample = self.plant.step(*pending)
+        with self._lock:
+            self.last_sample = sample
+        return True
 
     def stop(self) -> None:
         if self._worker is not None:
@@ -344,12 +366,18 @@ class DriveNetworkEmulator:
                     frames += n.tpdo_frames()
         for f in frames:
             self.bus.send(f)
-        if self._worker is None:
+        if self._worker is not None:
+            self._worker.request(tau, dt)
+        elif self.deferred_plant:
+            with self._lock:
+                if self._pending_step is not None:      # the owner did not run the last one: merge (latest
+                    self._merged += 1                  # torques, accumulated dt), as the worker does
+                    dt += self._pending_step[1]
+                self._pending_step = (tau.copy(), dt)
+        else:
             sample = self.plant.step(tau, dt)
             with self._lock:
                 self.last_sample = sample
-        else:
-            self._worker.request(tau, dt)
 
     # --- fault injection -------------------------------------------------------------------------------------
     def inject_fault(self, joint_index: int, code: int = 0x2310, emcy: bool = True) -> float:

@@ -4,16 +4,25 @@ never a multicast interface). Each client is a python-can ``serial`` bus with
 the relay speaks python-can's serial framing (0xAA, timestamp u32, dlc, id u32 with EFF/RTR/ERR flags, data,
 0xBB), forwards every complete frame from one client to all other clients and to an optional local python-can
 bus (the emulated drive network), and frames from that bus to all clients: a shared CAN segment on 127.0.0.1.
+
+With a forwarding ``SynchronousVirtualBus`` as the local bus (what the drive_emulator node uses) there is no thread
+between the socket and the emulated drives: the client's receive thread hands a SYNC to the drives, which answer in
+that same call, and their answers leave in one write to the socket right after the chunk that carried the SYNC.
 """
 
 from __future__ import annotations
 
+import logging
 import socket
 import struct
 import threading
 import time
 
 import can
+
+from .syncbus import SynchronousVirtualBus
+
+logger = logging.getLogger(__name__)
 
 CAN_EFF_FLAG = 0x80000000
 CAN_RTR_FLAG = 0x40000000
@@ -86,7 +95,10 @@ class FrameParser:
 class SerialFrameRelay:
     """TCP server on 127.0.0.1 joining python-can serial-over-socket clients (and a local bus) into one bus."""
 
-    def __init__(self, port: int = 0, bus: can.BusABC | None = None, host: str = "127.0.0.1") -> None:
+    def __init__(self, port: int = 0, bus: can.BusABC | None = None, host: str = "127.0.0.1",
+                 after_chunk=None) -> None:
+        """``after_chunk``: called in the client's thread after the answers to each received chunk have been
+        written (the emulator's deferred plant step: ``DriveNetworkEmulator.step_pending``)."""
         if host not in ("127.0.0.1", "localhost", "::1"):
             raise ValueError("the relay only listens on the loopback interface")
         self.bus = bus
@@ -97,15 +109,34 @@ class SerialFrameRelay:
         self.port = self._srv.getsockname()[1]
         self._clients: list[socket.socket] = []
         self._lock = threading.Lock()
+        self._tx_lock = threading.Lock()     # one writer at a time per socket: frames are never interleaved
         self._stop = threading.Event()
+        self._local = threading.local()      # per client thread: answers collected during one chunk
         self.frames = 0
+        self.after_chunk = after_chunk
+        self.after_chunk_errors = 0
         self._threads: list[threading.Thread] = []
+        self.direct = isinstance(bus, SynchronousVirtualBus)
+        if self.direct and bus.replying:
+            raise ValueError("the relay's end of the bus must be a forwarding connection: "
+                             "SynchronousVirtualBus(channel, replying=False)")
 
     def start(self) -> "SerialFrameRelay":
         self._spawn(self._accept, "relay-accept")
-        if self.bus is not None:
+        if self.direct:
+            self.bus.add_handler(self._on_bus_frame)
+        elif self.bus is not None:
             self._spawn(self._from_bus, "relay-bus")
         return self
+
+    def _on_bus_frame(self, msg: can.Message) -> None:
+        """A frame of the local bus, in its sender's call: collected when the sender is a client thread handing
+        a chunk to the bus (the drives' answers leave together after the chunk), else written at once."""
+        batch = getattr(self._local, "batch", None)
+        if batch is not None:
+            batch.append(encode(msg))
+        else:
+            self._broadcast(encode(msg), None)
 
     def _spawn(self, fn, name, *args) -> None:
         t = threading.Thread(target=fn, args=args, name=name, daemon=True)
@@ -126,15 +157,19 @@ class SerialFrameRelay:
                 self._clients.append(conn)
             self._spawn(self._from_client, "relay-client", conn)
 
-    def _broadcast(self, raw: bytes, source: socket.socket | None) -> None:
-        self.frames += 1
+    def _broadcast(self, raw: bytes, source: socket.socket | None, count: int = 1) -> None:
+        self.frames += count
         with self._lock:
             clients = [c for c in self._clients if c is not source]
-        for c in clients:
-            try:
-                c.sendall(raw)
-            except OSError:
-                self._drop(c)
+        failed = []
+        with self._tx_lock:
+            for c in clients:
+                try:
+                    c.sendall(raw)
+                except OSError:
+                    failed.append(c)
+        for c in failed:
+            self._drop(c)
 
     def _drop(self, conn: socket.socket) -> None:
         with self._lock:
@@ -157,13 +192,25 @@ class SerialFrameRelay:
                 break
             if not chunk:
                 break
-            for raw in parser.feed(chunk):
-                self._broadcast(raw, conn)
-                if self.bus is not None:
-                    try:
-                        self.bus.send(FrameParser.decode(raw))
-                    except can.CanError:
-                        pass
+            self._local.batch = [] if self.direct else None
+            try:
+                for raw in parser.feed(chunk):
+                    self._broadcast(raw, conn)
+                    if self.bus is not None:
+                        try:
+                            self.bus.send(FrameParser.decode(raw))
+                        except can.CanError:
+                            pass
+            finally:
+                batch, self._local.batch = self._local.batch, None
+            if batch:
+                self._broadcast(b"".join(batch), None, len(batch))
+            if self.after_chunk is not None:
+                try:
+                    self.after_chunk()
+                except Exception:   # noqa: BLE001 - the relay keeps the bus up; the error is logged and counted
+                    self.after_chunk_errors += 1
+                    logger.exception("CAN relay: after-chunk callback failed")
         self._drop(conn)
 
     def _from_bus(self) -> None:

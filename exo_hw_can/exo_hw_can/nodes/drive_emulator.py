@@ -1,7 +1,10 @@
 """drive_emulator: the emulated drive network as its own process, reachable over a loopback TCP relay.
 
 Four CiA 402 drive emulators and the sensor hub (canopen LocalNodes, exo_hw_can.core.emulator) on an in-process
-virtual bus, joined to a TCP relay on 127.0.0.1:``port`` (exo_hw_can.core.relay); the bridge connects with
+virtual bus, joined to a TCP relay on 127.0.0.1:``port`` (exo_hw_can.core.relay). Both ends are synchronous
+connections (exo_hw_can.core.syncbus): the relay's client thread hands each SYNC to the drives, which answer in
+that call, and the answers go back to the socket in one write, with no thread or queue in between. The bridge
+connects with
 python-can ``interface:=serial channel:=socket://127.0.0.1:PORT`` and runs as its own process, as on hardware.
 Joint motion from exo_sim's ExoSim when available (plant:=auto), else a per-joint inertia + friction model.
 Faults for tests and demos on the topic ``~/inject`` (std_msgs/String): "fault <joint> [code]", "fault_no_emcy
@@ -14,7 +17,6 @@ from __future__ import annotations
 import sys
 import uuid
 
-import can
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from exo_common.joints import JOINT_NAMES
 from exo_common.node_util import COMMAND_QOS, ParameterError, declare, run_node
@@ -24,6 +26,7 @@ from std_msgs.msg import String
 from exo_hw_can.core.emulator import DriveNetworkEmulator
 from exo_hw_can.core.plant import make_plant
 from exo_hw_can.core.relay import SerialFrameRelay
+from exo_hw_can.core.syncbus import SynchronousVirtualBus
 from exo_hw_can.core.units import JointUnits
 from exo_hw_can.nodes.can_bridge_node import _eds_default
 
@@ -51,8 +54,8 @@ class DriveEmulatorNode(Node):
             raise ParameterError(f"parameter 'node_ids' = {node_ids}: four distinct ids in 1..127")
         units = JointUnits(cpr, gear, vu, rated, gs)
         channel = f"emu-{uuid.uuid4().hex[:8]}"
-        self.vbus = can.Bus(interface="virtual", channel=channel)        # the emulated nodes
-        self.gateway = can.Bus(interface="virtual", channel=channel)     # the relay's end of the same bus
+        self.vbus = SynchronousVirtualBus(channel)                       # the emulated nodes (answer at once)
+        self.gateway = SynchronousVirtualBus(channel, replying=False)    # the relay's end (forwards to TCP)
         try:
             self.plant = make_plant(plant, 1.0 / rate, log=lambda s: self.get_logger().info(s))
         except RuntimeError as exc:
@@ -60,10 +63,10 @@ class DriveEmulatorNode(Node):
         self.emu = DriveNetworkEmulator(self.vbus, [(i, int(node_ids[i]), units) for i in range(4)],
                                         drive_eds or _eds_default("exo_drive.eds"), self.plant, rate=rate,
                                         hub_node_id=int(hub_id), hub_eds=hub_eds or _eds_default("exo_sensor_hub.eds"),
-                                        threaded_plant=True)
+                                        deferred_plant=True)
         self.emu.start()
         try:
-            self.relay = SerialFrameRelay(int(port), self.gateway).start()
+            self.relay = SerialFrameRelay(int(port), self.gateway, after_chunk=self.emu.step_pending).start()
         except OSError as exc:
             raise ParameterError(f"cannot listen on 127.0.0.1:{port}: {exc}") from exc
         self.create_subscription(String, "~/inject", self._on_inject, COMMAND_QOS)
