@@ -101,36 +101,20 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
     sample = sim.reset() if reset else sim.last_sample
     controller.reset()
     stim_fn = getattr(controller, "stim", None)
-    cols = {k: np.zeros((n, 4)) for k in ("q", "qd", "tau_joint", "command")}
-    t = np.zeros(n)
-    pitch = np.zeros(n)
-    rate = np.zeros(n)
-    gl = np.zeros((n, 2))
-    gr = np.zeros((n, 2))
-    truth: dict[str, list] = {k: [] for k in _TRUTH_FIELDS}
-    truth_cols = [truth[k] for k in _TRUTH_FIELDS]
+    command = np.zeros((n, 4))      # copied per tick: a controller may hand back the same buffer every time
+    samples: list[SensorSample] = []   # fresh per tick (the plant's), stacked into columns at the end
+    records: list[tuple] = []
     wall0 = time.monotonic()
     last = wall0
-    done = 0
     for k in range(n):
         cmd = np.asarray(controller.update(sample), dtype=float)
         stim = stim_fn(sample) if stim_fn is not None else None
         if stim is not None and not isinstance(stim, StimInput):
             raise TypeError("controller.stim must return a StimInput or None")
         sample = sim.step(cmd, stim)
-        rec = sim.truth_record()
-        t[k] = sample.t
-        cols["q"][k] = sample.q
-        cols["qd"][k] = sample.qd
-        cols["tau_joint"][k] = sample.tau_joint
-        cols["command"][k] = cmd
-        pitch[k] = sample.pitch
-        rate[k] = sample.pitch_rate
-        gl[k] = sample.grf_left
-        gr[k] = sample.grf_right
-        for col, x in zip(truth_cols, rec):
-            col.append(x)
-        done = k + 1
+        command[k] = cmd
+        samples.append(sample)
+        records.append(sim.truth_record())
         if progress and (k & 255) == 0:
             now = time.monotonic()
             if now - last > 2.0:
@@ -140,9 +124,16 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
         if stop_on_fall and sim.fallen:
             break
     wall = time.monotonic() - wall0
-    sl = slice(0, done)
-    log = TrialLog(t[sl], cols["q"][sl], cols["qd"][sl], cols["tau_joint"][sl], pitch[sl], rate[sl], gl[sl], gr[sl],
-                   cols["command"][sl], {k: np.asarray(v) for k, v in truth.items()},
+    done = len(samples)
+    truth = dict(zip(_TRUTH_FIELDS, (np.asarray(col) for col in zip(*records)))) if records else \
+        {k: np.asarray([]) for k in _TRUTH_FIELDS}
+
+    def column(name: str, width: int = 0) -> np.ndarray:
+        values = [getattr(s, name) for s in samples]
+        return np.asarray(values, dtype=float) if values else np.zeros((0, width) if width else 0)
+
+    log = TrialLog(column("t"), column("q", 4), column("qd", 4), column("tau_joint", 4), column("pitch"),
+                   column("pitch_rate"), column("grf_left", 2), column("grf_right", 2), command[:done], truth,
                    {"controller": getattr(controller, "name", type(controller).__name__), "duration": duration,
                     "dt": sim.dt, "seed": sim.seed, "wall_time": wall, "fallen": bool(sim.fallen),
                     "heel_strikes": list(sim.heel_strikes), "muscle": sim.muscle_status})

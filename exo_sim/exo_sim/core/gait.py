@@ -191,20 +191,22 @@ class ReferenceGait:
         v[0] = self.speed
         return u / self.n
 
-    def stack(self, extra: np.ndarray) -> np.ndarray:
-        """[n, 12 + k]: the joint table, its time derivative and ``extra`` ([n, k] on the same phase grid), for
-        ``sample_stacked``."""
-        return np.hstack((self._table, self._dtable, np.asarray(extra, float).reshape(self.n, -1)))
+    def stack(self, extra: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """For ``sample_stacked``: the [n, 12 + k] table of the joint table, its time derivative and ``extra``
+        ([n, k] on the same phase grid), and its periodic forward differences (row i+1 − row i)."""
+        table = np.hstack((self._table, self._dtable, np.asarray(extra, float).reshape(self.n, -1)))
+        return table, np.roll(table, -1, axis=0) - table
 
-    def sample_stacked(self, t: float, stacked: np.ndarray, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def sample_stacked(self, t: float, stacked: tuple[np.ndarray, np.ndarray], q: np.ndarray, v: np.ndarray
+                       ) -> np.ndarray:
         """``sample_into`` and the ``extra`` columns of a ``stack`` table at t, with one interpolation (the same
         arithmetic as ``sample_into``, so the same values); returns the interpolated extra columns."""
+        table, step = stacked
         u = (t / self.period) % 1.0 * self.n
         i = int(u)
         w = u - i
         i %= self.n
-        a = stacked[i]
-        row = a + w * (stacked[(i + 1) % self.n] - a)
+        row = table[i] + w * step[i]
         q[1:] = row[:6]
         v[1:] = row[6:12]
         q[0] = self.speed * t

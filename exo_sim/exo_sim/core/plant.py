@@ -395,6 +395,7 @@ class ExoSim:
         self.phi = _A @ self.q[2:]       # human segment angles (cuffs)
         self.phid = _A @ self.v[2:]
         self.ff_table = np.zeros((self.learn_bins, 5))
+        self._ff_step = np.zeros((self.learn_bins, 5))     # ff_table's periodic forward differences
         self._ff_acc = np.zeros((self.learn_bins, 5))
         self._ff_seen = np.zeros(self.learn_bins, dtype=bool)
         self._bin, self._bin_sum, self._bin_n = -1, np.zeros(5), 0
@@ -566,8 +567,7 @@ class ExoSim:
         u = self.gait.phase(self.t) * self.learn_bins
         b = int(u) % self.learn_bins
         w = u - int(u)
-        tab = self.ff_table
-        return ff + tab[b] + w * (tab[(b + 1) % self.learn_bins] - tab[b])
+        return ff + self.ff_table[b] + w * self._ff_step[b]
 
     def _loading_response(self) -> np.ndarray | None:
         """The person's loading response (``human_landing_load``): a leading foot that has touched down, in its late
@@ -612,6 +612,7 @@ class ExoSim:
             if b == 0 and self._ff_seen.all():   # one full cycle seen: learn
                 avg = self._ff_acc
                 self.ff_table += self.learn_rate * (np.roll(avg, 1, axis=0) + avg + np.roll(avg, -1, axis=0)) / 3.0
+                self._ff_step = np.roll(self.ff_table, -1, axis=0) - self.ff_table
                 self._ff_seen[:] = False
             self._bin = b
             self._bin_sum = np.zeros(5)
