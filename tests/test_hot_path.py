@@ -44,7 +44,7 @@ def _params_all(controller="wecc"):
 class _Feeder:
     """Test side: publishes one sensor sample (feet, imu, joint_states, same stamp) and waits for its command."""
 
-    def __init__(self, domain_id: int, cmd_topic: str) -> None:
+    def __init__(self, domain_id: int, *cmd_topics: str) -> None:
         import rclpy
         from exo_common.node_util import COMMAND_QOS, SENSOR_QOS
         from geometry_msgs.msg import WrenchStamped
@@ -61,7 +61,11 @@ class _Feeder:
         self.ex = SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.cmds: dict[tuple[int, int], JointTorqueCommand] = {}
-        self.node.create_subscription(JointTorqueCommand, cmd_topic, self._on_cmd, COMMAND_QOS)
+        self.by_topic: dict[str, dict[tuple[int, int], JointTorqueCommand]] = {}
+        for topic in cmd_topics:
+            got = self.by_topic.setdefault(topic, {})
+            self.node.create_subscription(JointTorqueCommand, topic, lambda m, got=got: self._on_cmd(m, got),
+                                          COMMAND_QOS)
         self.pub_js = self.node.create_publisher(JointState, "joint_states", SENSOR_QOS)
         self.pub_imu = self.node.create_publisher(Imu, "imu", SENSOR_QOS)
         self.pub_l = self.node.create_publisher(WrenchStamped, "foot_force/left", SENSOR_QOS)
@@ -69,16 +73,22 @@ class _Feeder:
         self._types = (JointState, Imu, WrenchStamped)
         self.t = 100.0
 
-    def _on_cmd(self, msg) -> None:
-        self.cmds[(msg.header.stamp.sec, msg.header.stamp.nanosec)] = msg
+    def _on_cmd(self, msg, got) -> None:
+        key = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        got[key] = msg
+        if all(key in g for g in self.by_topic.values()):
+            self.cmds[key] = msg        # every hot path under test has answered this sample
 
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while time.monotonic() < end:
             self.ex.spin_once(timeout_sec=0.005)
 
-    def connected(self) -> bool:
-        return self.pub_js.get_subscription_count() >= 3 and self.pub_l.get_subscription_count() >= 2
+    def connected(self, processes: int = 1) -> bool:
+        """Each hot path subscribes to the sensor topics once (intra-process delivery) or once per node."""
+        return (self.pub_js.get_subscription_count() >= processes and self.pub_l.get_subscription_count() >= processes
+                and self.pub_imu.get_subscription_count() >= processes
+                and self.pub_r.get_subscription_count() >= processes)
 
     def send(self, k: int) -> tuple[int, int]:
         from builtin_interfaces.msg import Time
@@ -139,7 +149,8 @@ def test_hot_path_composes_answers_and_stops_on_sigint(graph, graph_env, domain_
         while time.monotonic() < deadline and not (COMPOSED <= feeder.node_names() and feeder.connected()):
             feeder.spin_for(0.1)
         assert COMPOSED <= feeder.node_names(), f"graph has {sorted(feeder.node_names())}"
-        assert feeder.connected(), "the composed nodes did not subscribe joint_states / foot forces"
+        assert feeder.connected(), "the composed nodes did not subscribe joint_states / imu / foot forces"
+        assert feeder.pub_js.get_subscription_count() == 1, "intra-process: one joint_states subscription"
         _lockstep(feeder, 20)                 # warm-up: gait state, estimate and tau* become available
         sent, answered = _lockstep(feeder, 150)
         assert answered >= 147, f"only {answered} of {len(sent)} samples got a command"
@@ -164,6 +175,42 @@ def test_hot_path_composes_answers_and_stops_on_sigint(graph, graph_env, domain_
     assert code == 0, f"exit code {code}: {proc.lines[-10:]}"
     assert any("SIGINT: stopping the hot path" in line for line in proc.lines), proc.lines[-10:]
     assert not any("Traceback" in line or "Exception in" in line for line in proc.lines), "\n".join(proc.lines[-20:])
+
+
+def test_intra_process_delivery_computes_what_dds_delivery_computes(graph, graph_env, domain_id):
+    """The same samples into two hot paths, one with the intra-process hub (the default) and one where every node
+    subscribes on DDS: the same commands, bit for bit, and the hub process has one subscription per sensor topic
+    where the other has one per node. Both run with ``input_sync: exact`` (each node computes sample k from the
+    inputs stamped k and k-1, as in lockstep), so that the result does not depend on DDS delivery order."""
+    procs = {}
+    for name, ip in (("ip", "true"), ("dds", "false")):
+        # the topics the nodes exchange are moved apart per process; the sensor topics are shared
+        moved = [a for t in ("gait_state", "interaction_torque", "interaction_torque_desired", "joint_torque_cmd",
+                             "diagnostics") for a in ("-r", f"{t}:=/{name}/{t}")]
+        args = ["--ros-args", *_params_all(), "-p", f"hot_path:intra_process:={ip}", "-p", "input_sync:=exact"]
+        procs[name] = graph.start(f"hot_path_{name}", [_exe(), *args, *moved], env=graph_env)
+    for name, proc in procs.items():
+        assert proc.wait_for_line("hot path ready", timeout=60.0), f"{name} did not start: {proc.lines[-10:]}"
+    ready = {name: next(line for line in proc.lines if "hot path ready" in line) for name, proc in procs.items()}
+    assert "intra-process delivery" in ready["ip"] and "every node subscribes on DDS" in ready["dds"]
+    feeder = _Feeder(domain_id, "/ip/joint_torque_cmd", "/dds/joint_torque_cmd")
+    try:
+        deadline = time.monotonic() + 15.0
+        while time.monotonic() < deadline and feeder.pub_js.get_subscription_count() < 4:
+            feeder.spin_for(0.1)
+        assert feeder.pub_js.get_subscription_count() == 4, "1 (hub) + 3 (controller, renderer, estimator)"
+        assert feeder.pub_l.get_subscription_count() == 3, "1 (hub) + 2 (estimator, gait-state machine)"
+        _lockstep(feeder, 20)
+        sent, answered = _lockstep(feeder, 150)
+        assert answered >= 147, f"only {answered} of {len(sent)} samples got a command from both"
+        ip, dds = feeder.by_topic["/ip/joint_torque_cmd"], feeder.by_topic["/dds/joint_torque_cmd"]
+        both = [k for k in sent if k in ip and k in dds]
+        assert sum(any(abs(v) > 1e-6 for v in ip[k].torque) for k in both) >= 0.9 * len(both)   # it drives
+        diff = [k for k in both if list(ip[k].torque) != list(dds[k].torque)]
+        assert not diff, f"{len(diff)} of {len(both)} commands differ, first {ip[diff[0]].torque} vs " \
+                         f"{dds[diff[0]].torque}"
+    finally:
+        feeder.close()
 
 
 def test_hot_path_single_threaded_stops_on_sigterm(graph, graph_env):

@@ -13,13 +13,13 @@ launch:
   - arg: {name: rate, default: "333.33", description: "control rate [Hz] of the simulator: 333.33, 500 or 1000"}
   - arg: {name: dt, default: "0.003", description: "control period [s] of the controller and renderer: 1/rate (0.003 at 333.33)"}
   - arg: {name: composed, default: "false", description: "true: gait, estimator, renderer and controller in one hot_path process"}
-  - arg: {name: executor, default: "events", description: "composed only: events | single_threaded"}
+  - arg: {name: executor, default: "events", description: "executor of the hot-path nodes, composed or separate: events | single_threaded"}
   - arg: {name: controller, default: "wecc", description: "wecc | simplified | no_drive"}
   - arg: {name: renderer_params, default: "haptic_renderer.yaml", description: "haptic renderer params file in exo_config/params (its mode: transparency | rendering)"}
   - arg: {name: estimator_params, default: "estimator.yaml", description: "estimator params file in exo_config/params (its mode: whole_body, or simplified to pair with the simplified controller)"}
   - arg: {name: duration, default: "0.0", description: "wall seconds the simulator runs, then the graph stops (0: until Ctrl-C)"}
   - arg: {name: seed, default: "1", description: "simulator seed"}
-  - arg: {name: sim_executor, default: "single_threaded", description: "sim_node's executor (its EXO_SIM_EXECUTOR): single_threaded | events (rclpy 7.1.6 here: EventsExecutor.spin() stalls the sim's timer, docs/rates.md)"}
+  - arg: {name: sim_executor, default: "events", description: "sim_node's executor (its executor parameter): events | single_threaded"}
   - arg: {name: record_topics, default: "[joint_states, imu, foot_force/left, foot_force/right, gait_state, interaction_torque, interaction_torque_desired, joint_torque_cmd, sim/ground_truth, diagnostics]",
           description: "topics the recorder writes"}
   - node:
@@ -27,10 +27,9 @@ launch:
       exec: sim_node
       name: sim_node
       on_exit: shutdown
-      env:
-        - {name: EXO_SIM_EXECUTOR, value: "$(var sim_executor)"}
       param:
         - {from: "$(find-pkg-share exo_config)/params/sim.yaml"}
+        - {name: executor, value: "$(var sim_executor)"}
         - {name: truth_subscribers, value: 1}   # start once the recorder listens: the bag has the whole trial
         - {name: control_rate, value: "$(var rate)"}
         - {name: duration, value: "$(var duration)"}
@@ -62,6 +61,7 @@ launch:
       name: gait_state_node
       param:
         - {from: "$(find-pkg-share exo_config)/params/gait_state.yaml"}
+        - {name: executor, value: "$(var executor)"}
   - node:
       unless: "$(var composed)"
       pkg: exo_estimation
@@ -69,6 +69,7 @@ launch:
       name: estimator_node
       param:
         - {from: "$(find-pkg-share exo_config)/params/$(var estimator_params)"}
+        - {name: executor, value: "$(var executor)"}
   - node:
       unless: "$(var composed)"
       pkg: exo_control
@@ -77,6 +78,7 @@ launch:
       param:
         - {from: "$(find-pkg-share exo_config)/params/$(var renderer_params)"}
         - {name: dt, value: "$(var dt)"}
+        - {name: executor, value: "$(var executor)"}
   - node:
       unless: "$(var composed)"
       pkg: exo_control
@@ -85,6 +87,7 @@ launch:
       param:
         - {from: "$(find-pkg-share exo_config)/params/$(var controller).yaml"}
         - {name: dt, value: "$(var dt)"}
+        - {name: executor, value: "$(var executor)"}
   - node:
       pkg: exo_tools
       exec: record

@@ -4,13 +4,13 @@
 launch:
   - arg: {name: bag, description: "bag directory the recorder creates (must not exist)"}
   - arg: {name: composed, default: "true", description: "true: gait, estimator, renderer and controller in one hot_path process (the 1 kHz set-up); false: separate processes"}
-  - arg: {name: executor, default: "events", description: "composed only: events | single_threaded"}
+  - arg: {name: executor, default: "events", description: "executor of the hot-path nodes: events | single_threaded"}
   - arg: {name: controller, default: "wecc", description: "wecc | simplified | no_drive"}
   - arg: {name: renderer_params, default: "haptic_renderer.yaml", description: "haptic renderer params file in exo_config/params"}
   - arg: {name: estimator_params, default: "estimator.yaml", description: "estimator params file in exo_config/params"}
   - arg: {name: duration, default: "0.0", description: "wall seconds the simulator runs (0: until Ctrl-C)"}
   - arg: {name: seed, default: "1", description: "simulator seed"}
-  - arg: {name: sim_executor, default: "single_threaded", description: "sim_node's executor: single_threaded | events"}
+  - arg: {name: sim_executor, default: "events", description: "sim_node's executor: events | single_threaded"}
   - arg: {name: record_topics, default: "[joint_states, imu, foot_force/left, foot_force/right, gait_state, interaction_torque, interaction_torque_desired, joint_torque_cmd, sim/ground_truth, diagnostics]",
           description: "topics the recorder writes"}
   - include:

@@ -6,3 +6,4 @@ hot_path:
   ros__parameters:
     controller: wecc           # wecc | simplified | no_drive (simplified: also run estimator_node with mode simplified)
     executor: events           # events: rclpy.experimental.EventsExecutor | single_threaded: SingleThreadedExecutor
+    intra_process: true        # composed topics delivered inside the process, outside topics through one subscription each

@@ -495,9 +495,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--setups", default="separate,composed", help="comma list: separate, composed")
     ap.add_argument("--controller", default="wecc", choices=("wecc", "simplified", "no_drive"))
     ap.add_argument("--executor", default="events", choices=("events", "single_threaded"),
-                    help="executor of the composed hot path")
-    ap.add_argument("--sim-executor", default="single_threaded", choices=("single_threaded", "events"),
-                    help="executor of sim_node (EXO_SIM_EXECUTOR)")
+                    help="executor of the hot-path nodes (composed or separate)")
+    ap.add_argument("--sim-executor", default="events", choices=("events", "single_threaded"),
+                    help="executor of sim_node (its executor parameter)")
     ap.add_argument("--rtt-duration", type=float, default=None, help="ping/echo time per rate [s] (default: "
                     "min(duration, 20))")
     ap.add_argument("--no-rtt", action="store_true", help="skip the ping/echo round trip")

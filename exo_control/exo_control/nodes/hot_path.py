@@ -20,13 +20,16 @@ launch file's inline ``param`` values reach all five nodes, so use them only for
 like ``dt`` or ``use_sim_time``, and params files otherwise). Do not use a bare ``-r __node:=name`` (it would give
 all five nodes the same name); use ``-r wecc_node:__node:=name`` for one node.
 
-Why one process: a sample reaches the four nodes without leaving the process (Fast DDS delivers within the
-participant) and there is no scheduler hand-off between processes on the 2-core machine; rates and figures:
-docs/rates.md. The controller node is added to the executor first: the SingleThreadedExecutor dispatches ready
-callbacks in that order, so its joint_states tick runs before the estimator's and renderer's (the EventsExecutor
-dispatches in arrival order). Either way it uses the estimate and tau* of the previous sample, as in the graph of
-separate processes (the estimate "normally one tick old", exo_control.nodes.torque_cmd_node) and as the batch
-ControlPipeline reproduces it.
+Why one process: there is no scheduler hand-off between processes on the 2-core machine, and the topics the four
+nodes exchange (gait_state, interaction_torque, interaction_torque_desired) need no round trip through DDS: with
+``intra_process`` (default true) exo_control.nodes.intra_process hands them to the composed subscribers as Python
+objects (they are still published, for the recorder and other processes), and each sensor
+topic comes through ONE subscription handed to every node that wants it (4 DDS callbacks per sample instead of 14).
+Rates and figures: docs/rates.md. The controller node is constructed and added to the executor first: it subscribes
+first, so the hub calls its joint_states tick before the estimator's and renderer's (without the hub the
+SingleThreadedExecutor dispatches ready callbacks in node order, the EventsExecutor in arrival order). Either way it
+uses the estimate and tau* of the previous sample, as in the graph of separate processes (the estimate "normally one
+tick old", exo_control.nodes.torque_cmd_node) and as the batch ControlPipeline reproduces it.
 
 Start-up and shutdown follow exo_common.node_util.run_node for several nodes: any node failing to construct (bad
 parameter: exit code 2) destroys those already made; Ctrl-C/SIGINT or SIGTERM ends the spin loop between two
@@ -52,6 +55,8 @@ from exo_common.node_util import (
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+
+from exo_control.nodes.intra_process import IntraProcessHub, composed
 
 NODE_NAME = "hot_path"
 CONTROLLERS: tuple[str, ...] = ("wecc", "simplified", "no_drive")
@@ -93,6 +98,10 @@ class HotPathNode(Node):
         self.executor_kind = declare(self, "executor", "events", "events (rclpy.experimental.EventsExecutor) or "
                                      "single_threaded (rclpy SingleThreadedExecutor)", choices=EXECUTORS,
                                      read_only=True)
+        self.intra_process = declare(self, "intra_process", True, "deliver the topics the composed nodes exchange "
+                                     "inside the process, and each outside topic through one subscription "
+                                     "(exo_control.nodes.intra_process); false: every node subscribes on DDS",
+                                     read_only=True)
 
 
 class HotPath:
@@ -102,11 +111,14 @@ class HotPath:
         self.context = context
         self.nodes: list[Node] = []
         self.executor = None
+        self.hub: IntraProcessHub | None = None
         try:
             self.host = HotPathNode(context=context)
             self.nodes.append(self.host)
+            self.hub = IntraProcessHub() if self.host.intra_process else None
             for cls in composed_node_classes(self.host.controller):
-                self.nodes.append(cls(context=context))
+                self.nodes.append((composed(cls, self.hub) if self.hub else cls)(context=context))
+            external = self.hub.connect(self.host) if self.hub else []
             self.executor = make_executor(self.host.executor_kind, context)
             for node in self.nodes[1:] + [self.host]:
                 self.executor.add_node(node)
@@ -114,7 +126,9 @@ class HotPath:
             self.close()
             raise
         names = ", ".join(n.get_name() for n in self.nodes[1:])
-        self.host.get_logger().info(f"hot path ready: {names} on one {self.host.executor_kind} executor")
+        route = (f"; intra-process delivery, one subscription each for {', '.join(external)}" if self.hub
+                 else "; every node subscribes on DDS")
+        self.host.get_logger().info(f"hot path ready: {names} on one {self.host.executor_kind} executor{route}")
 
     def spin(self, should_stop: Callable[[], bool] = lambda: False, timeout_sec: float = SPIN_TIMEOUT) -> None:
         """Spin until ``should_stop()`` (checked every ``timeout_sec``) or the context shuts down.
