@@ -1,15 +1,26 @@
-"""Per-tick compute time of the WECC hot path: gait state machine + interaction-torque estimator + QP controller
-(issue 4 point 5, first half; goal p99 < 200 µs). Prints figures; asserts nothing.
+"""Per-tick compute time of the WECC hot path: gait state machine + interaction-torque estimator + haptic renderer +
+controller (issue 4 point 5, first half; goal p99 < 200 µs). Prints figures; asserts nothing.
 
-    . ros_ws/env.sh && python exo_control/benchmarks/bench_wecc.py [--ticks 20000] [--controller wecc]
+    . ros_ws/env.sh && python exo_control/benchmarks/bench_wecc.py [--ticks 10000] [--controller wecc simplified]
+                                                                   [--mode transparency rendering]
 
 Inputs: a synthetic slow gait (joint swing ~0.8 Hz, load moving left -> both -> right feet, noisy gauges), so the
-gait machine goes through LS/DS/RS and the QP warm-starts from a slowly changing problem as in a real trial.
+gait machine goes through LS/DS/RS and the QP warm-starts from a slowly changing problem as in a real trial. Each
+tick runs the chain as the node graph does (every part on the sample of tick k, the gait state, estimate and τ* of
+tick k-1), timed part by part with perf_counter.
+
+Noise floor: after every tick the same loop times a fixed piece of work that does not depend on the data (pure
+Python arithmetic calibrated at start to about the median tick). Its median is the work; its p99 and max above the
+median are what the machine (preemption by other processes, caches, frequency) adds in this run, so a tick p99 far
+above the tick median but matched by the floor's p99 is the machine, not the code. The figures are printed with the
+load average and the number of garbage collections that ran during the timed ticks (gc.freeze() after the set-up,
+as a long-running node would do).
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 import time
@@ -42,61 +53,122 @@ def samples(n: int, dt: float = 0.003, seed: int = 0):
                            np.array([5.0, 203.0 * share]), np.array([-3.0, 203.0 * (1 - share)]))
 
 
-def stats(x: np.ndarray) -> str:
+def stats(x) -> str:
     x = np.asarray(x) * 1e6
     return f"median {np.median(x):7.1f} µs   p99 {np.percentile(x, 99):7.1f} µs   max {np.max(x):8.1f} µs"
 
 
+def fixed_work(n: int) -> float:
+    """The noise-floor work: n rounds of plain float arithmetic (no allocation, no data dependence)."""
+    acc = 0.0
+    for i in range(n):
+        acc = acc * 0.5 + i
+    return acc
+
+
+def calibrate(target: float) -> int:
+    """Rounds of fixed_work that take about ``target`` seconds (best of a few tries)."""
+    n = 1000
+    best = min(_timed(fixed_work, n) for _ in range(20))
+    return max(1, int(n * target / best))
+
+
+def _timed(f, *a) -> float:
+    t0 = time.perf_counter()
+    f(*a)
+    return time.perf_counter() - t0
+
+
+def run(controller: str, mode: str, data: list, model: ExoModel, floor_target: float) -> dict:
+    pipe = ControlPipeline(controller, model, mode=mode)
+    gsm, est, ren, ctrl = pipe.gait_machine, pipe.estimator, pipe.renderer, pipe.controller
+    clock = time.perf_counter
+
+    def chain(record: list | None) -> None:
+        gait_prev = None
+        prev = (None, None)
+        for s in data:
+            t0 = clock()
+            gait = gsm.update(s.t, s.grf_left, s.grf_right)
+            e = est.update(s, gait_prev)
+            t1 = clock()
+            d = ren.update(s.t, s, gait_prev)
+            tau_int = prev[0].torque if prev[0] is not None and prev[0].valid else None
+            t2 = clock()
+            cmd = ctrl.update(s, gait_prev, tau_int, prev[1])
+            t3 = clock()
+            gait_prev, prev = gait, (e, d)
+            if record is not None:
+                t4 = clock()
+                fixed_work(floor_rounds)
+                t5 = clock()
+                record.append((t1 - t0, t3 - t2, t3 - t0, t5 - t4, cmd.qp_iterations, cmd.solve_time))
+
+    floor_rounds = 1
+    chain(None)                      # warm-up (imports, caches), then the timed run from a fresh state
+    for part in (gsm, est, ren, ctrl):
+        part.reset()
+    floor_rounds = calibrate(floor_target) if floor_target > 0 else 1
+    rec: list = []
+    gc.collect()
+    gc.freeze()                      # what start-up leaves behind is never scanned again (as in a node)
+    collections = [0]
+
+    def count(phase: str, info: dict) -> None:
+        if phase == "start":
+            collections[0] += 1
+
+    gc.callbacks.append(count)
+    try:
+        chain(rec)
+    finally:
+        gc.callbacks.remove(count)
+        gc.unfreeze()
+    a = np.array(rec)
+    return {"est": a[:, 0], "ctrl": a[:, 1], "total": a[:, 2], "floor": a[:, 3], "iters": a[:, 4],
+            "solve": a[:, 5], "gc": collections[0], "counters": getattr(ctrl, "counters", None)}
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--ticks", type=int, default=20000)
-    ap.add_argument("--controller", default="wecc", choices=("wecc", "simplified", "no_drive"))
-    ap.add_argument("--mode", default="rendering", choices=("transparency", "rendering"))
+    ap.add_argument("--ticks", type=int, default=10000)
+    ap.add_argument("--controller", nargs="+", default=["wecc", "simplified"],
+                    choices=("wecc", "simplified", "no_drive"))
+    ap.add_argument("--mode", nargs="+", default=["transparency", "rendering"], choices=("transparency", "rendering"))
+    ap.add_argument("--floor-us", type=float, default=80.0,
+                    help="duration of the noise-floor work per tick [µs] (0: clock pair only)")
     a = ap.parse_args()
     model = ExoModel.from_urdf()
-    pipe = ControlPipeline(a.controller, model, mode=a.mode)
     data = list(samples(a.ticks))
-    for s in data[:500]:            # warm-up (imports, caches)
-        pipe.update(s)
-    pipe.reset()
-    est_t, ctrl_t, total_t, iters, solve = [], [], [], [], []
-    clock = time.perf_counter
-    gsm, est, ren, ctrl = pipe.gait_machine, pipe.estimator, pipe.renderer, pipe.controller
-    gait_prev = None
-    prev = (None, None)
-    step = max(1, a.ticks // 10)
-    for k, s in enumerate(data):
-        t0 = clock()
-        gait = gsm.update(s.t, s.grf_left, s.grf_right)
-        e = est.update(s, gait_prev)
-        t1 = clock()
-        d = ren.update(s.t, s, gait_prev)
-        tau_int = prev[0].torque if prev[0] is not None and prev[0].valid else None
-        t2 = clock()
-        cmd = ctrl.update(s, gait_prev, tau_int, prev[1])
-        t3 = clock()
-        gait_prev, prev = gait, (e, d)
-        est_t.append(t1 - t0)
-        ctrl_t.append(t3 - t2)
-        total_t.append(t3 - t0)
-        iters.append(cmd.qp_iterations)
-        solve.append(cmd.solve_time)
-        if (k + 1) % step == 0:
-            print(f"\r  {k + 1}/{a.ticks} ticks", end="", file=sys.stderr, flush=True)
-    print("", file=sys.stderr)
-    load = os.getloadavg()[0]
-    print(f"{a.controller} ({a.mode}), {a.ticks} ticks of a synthetic gait; load average {load:.2f} on "
-          f"{os.cpu_count()} cores (p99 and max include preemption by other processes)")
-    print(f"  gait machine + estimator       {stats(est_t)}")
-    print(f"  controller ({a.controller:10s})      {stats(ctrl_t)}")
-    if a.controller == "wecc":
-        print(f"    of which OSQP solve          {stats(solve)}   iterations median {np.median(iters):.0f}, "
-              f"max {np.max(iters)}")
-        c = ctrl.counters
-        print(f"    statuses: ok {c.ok}, slack fallback {c.slack}, hold fallback {c.hold}, invalid {c.invalid}")
-    print(f"  total (gait + estimator + renderer + controller) {stats(total_t)}")
-    p99 = np.percentile(total_t, 99) * 1e6
-    print(f"  goal p99 < 200 µs: {'met' if p99 < 200 else 'NOT met'} ({p99:.0f} µs)")
+    load0 = os.getloadavg()
+    print(f"{a.ticks} ticks of a synthetic gait per run; load average {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f} "
+          f"on {os.cpu_count()} cores; {time.strftime('%Y-%m-%d %H:%M %Z')}")
+    summary = []
+    runs = [(c, m) for c in a.controller for m in a.mode]
+    for i, (controller, mode) in enumerate(runs):
+        print(f"  [{i + 1}/{len(runs)}] {controller} ({mode}) ...", file=sys.stderr, flush=True)
+        r = run(controller, mode, data, model, a.floor_us * 1e-6)
+        print(f"{controller} ({mode}); {r['gc']} gc collections during the timed ticks")
+        print(f"  gait machine + estimator       {stats(r['est'])}")
+        print(f"  controller ({controller:10s})    {stats(r['ctrl'])}")
+        if controller == "wecc":
+            it = r["iters"]
+            print(f"    of which OSQP solve          {stats(r['solve'])}   iterations median {np.median(it):.0f}, "
+                  f"p99 {np.percentile(it, 99):.0f}, max {np.max(it):.0f}")
+            c = r["counters"]
+            print(f"    statuses: ok {c.ok}, slack fallback {c.slack}, hold fallback {c.hold}, invalid {c.invalid}")
+        print(f"  total (gait + estimator + renderer + controller) {stats(r['total'])}")
+        print(f"  noise floor (fixed work)       {stats(r['floor'])}")
+        p99 = np.percentile(r["total"], 99) * 1e6
+        summary.append((controller, mode, np.median(r["total"]) * 1e6, p99, np.max(r["total"]) * 1e6,
+                        np.median(r["floor"]) * 1e6, np.percentile(r["floor"], 99) * 1e6))
+    load1 = os.getloadavg()
+    print(f"\nsummary (µs per tick; load average {load0[0]:.2f} at start, {load1[0]:.2f} at end)")
+    print("| controller | mode | median | p99 | max | floor median | floor p99 | goal p99 < 200 µs |")
+    print("|---|---|---|---|---|---|---|---|")
+    for controller, mode, med, p99, mx, fmed, fp99 in summary:
+        print(f"| {controller} | {mode} | {med:.0f} | {p99:.0f} | {mx:.0f} | {fmed:.0f} | {fp99:.0f} | "
+              f"{'met' if p99 < 200 else 'NOT met'} |")
     return 0
 
 

@@ -91,7 +91,17 @@ class HapticRenderer:
 
     def __init__(self, params: HapticParams | None = None) -> None:
         self.params = params or HapticParams()
-        self._q_star = self.params.q_star()
+        p = self.params
+        self._q_star = p.q_star()
+        self._transparency = p.mode == "transparency"
+        # Table V gains for the four (left, right) phase combinations, built once (read-only)
+        self._gains = {(ls, rs): p.gains(ls, rs) for ls in (False, True) for rs in (False, True)}
+        for k, c in self._gains.values():
+            k.flags.writeable = False
+            c.flags.writeable = False
+        self._a_nominal = lowpass_coefficient(p.dt, p.cutoff_hz)
+        self._q5 = np.zeros(5)
+        self._v5 = np.zeros(5)
         self.reset()
 
     def reset(self) -> None:
@@ -105,14 +115,27 @@ class HapticRenderer:
     def output(self) -> np.ndarray:
         return self._y.copy()
 
+    def _vectors(self, sample: Any) -> tuple[np.ndarray, np.ndarray] | None:
+        """(q5, v5) of the sample in the renderer's own buffers, or None when malformed or not finite."""
+        try:
+            q, qd = sample.q, sample.qd
+            q5, v5 = self._q5, self._v5
+            q5[0] = sample.pitch
+            q5[1:] = q
+            v5[0] = sample.pitch_rate
+            v5[1:] = qd
+            if len(q) != 4 or len(qd) != 4:   # (one entry would broadcast)
+                return None
+        except (AttributeError, TypeError, ValueError):
+            return None
+        if not math.isfinite(sum(q5.tolist()) + sum(v5.tolist())):   # NaN/inf propagate through the sum
+            return None
+        return q5, v5
+
     def update(self, t: float | None, sample: Any, gait: Any) -> np.ndarray:
         p = self.params
-        try:
-            q5 = np.asarray(sample.q5, dtype=float)
-            v5 = np.asarray(sample.qd5, dtype=float)
-            ok = q5.shape == (5,) and v5.shape == (5,) and math.isfinite(float(q5.sum() + v5.sum()))
-        except (AttributeError, TypeError, ValueError):
-            ok = False
+        vectors = self._vectors(sample)
+        ok = vectors is not None
         if t is not None and not math.isfinite(float(t)):
             ok = False
         if not ok or not gait_is_valid(gait):
@@ -121,18 +144,20 @@ class HapticRenderer:
             return self._y.copy()
         self.valid = True
         self.reason = ""
-        if p.mode == "transparency":
+        if self._transparency:
             self.raw = np.zeros(5)
             self._y = np.zeros(5)
             self._t = t
-            return self._y.copy()
-        k, c = p.gains(bool(gait.left_stance), bool(gait.right_stance))
-        self.raw = k * (q5 - self._q_star) + c * v5          # (28)
-        self.raw[0] = 0.0                                     # K0 = C0 = 0
+            return np.zeros(5)
+        q5, v5 = vectors
+        k, c = self._gains[(bool(gait.left_stance), bool(gait.right_stance))]
+        raw = k * (q5 - self._q_star) + c * v5          # (28)
+        raw[0] = 0.0                                     # K0 = C0 = 0
+        self.raw = raw
         if self._t is None or t is None:
-            dt = p.dt
+            a = self._a_nominal
         else:
-            dt = min(max(float(t) - self._t, 0.0), p.max_dt)
+            a = lowpass_coefficient(min(max(float(t) - self._t, 0.0), p.max_dt), p.cutoff_hz)
         self._t = t
-        self._y = self._y + lowpass_coefficient(dt, p.cutoff_hz) * (self.raw - self._y)   # 5 Hz LPF (§10 item 17)
+        self._y = self._y + a * (raw - self._y)   # 5 Hz LPF (§10 item 17)
         return self._y.copy()

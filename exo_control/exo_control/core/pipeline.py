@@ -18,7 +18,6 @@ graph trial with the same seed run the same numbers.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 from collections import deque
 from dataclasses import fields
@@ -26,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from exo_estimation.core.gait import DOUBLE_STANCE, GaitEstimate, GaitInputError, gamma_from_grf
 
 from exo_control.core.haptic import HapticParams, HapticRenderer
 from exo_control.core.no_drive import NoDriveController
@@ -143,6 +143,7 @@ class ControlPipeline:
         self._gamma_max = float(params("estimator").get("gamma_max", 1.0))
         self.estimator = InteractionTorqueEstimator(
             model, _dataclass_from(EstimatorParams, estimator_params_for(controller_name, params("estimator"))))
+        self._gamma_zero = bool(self.estimator.params.gamma_zero)
         haptic = params("haptic_renderer")
         if mode is not None:
             haptic["mode"] = mode
@@ -172,17 +173,15 @@ class ControlPipeline:
     def _estimator_gait(self, gait: Any, sample: Any) -> Any:
         """The gait estimate as estimator_node builds it from the (one hop old) gait_state message: state and α
         from the message, γ (18) recomputed from the left foot force of the sample itself (in DS; 0 otherwise)."""
-        if gait is None or self.estimator.params.gamma_zero:
-            return gait
-        from exo_estimation.core.gait import DOUBLE_STANCE, gamma_from_grf
-
-        gamma = gamma_from_grf(sample.grf_left, self._gamma_max) if gait.state == DOUBLE_STANCE else 0.0
-        return dataclasses.replace(gait, gamma=gamma)
+        if gait is None or self._gamma_zero or gait.state != DOUBLE_STANCE:
+            return gait   # outside DS the message's γ is 0 already, as the node would set it (and (19) alone uses γ)
+        g = gait
+        return GaitEstimate(g.t, g.state, g.left_stance, g.right_stance, g.alpha,
+                            gamma_from_grf(sample.grf_left, self._gamma_max), g.left_force, g.right_force,
+                            g.time_in_state, g.changed)
 
     def update(self, sample: Any) -> np.ndarray:
         """One control tick on a SensorSample; returns the joint torque command [4] (zeros on bad inputs)."""
-        from exo_estimation.core.gait import GaitInputError
-
         t = float(sample.t)
         try:
             gait = self.gait_machine.update(t, sample.grf_left, sample.grf_right)

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import osqp
@@ -207,31 +207,32 @@ class _VirtualMassQP:
               qdd_hi: np.ndarray, tau_bound: np.ndarray) -> "QPResult":
         """Value-only update of the fixed pattern, then a warm-started solve."""
         self._ax[self._m_index] = M.T.ravel()                 # column-major values of the M block
-        self.q[:N_Q] = -qdd_star
-        self.l[:N_Q] = b_eom
-        self.u[:N_Q] = b_eom
-        self.l[N_Q + 1:2 * N_Q] = qdd_lo
-        self.u[N_Q + 1:2 * N_Q] = qdd_hi
-        self.l[2 * N_Q:] = -tau_bound
-        self.u[2 * N_Q:] = tau_bound
+        q, lo, up = self.q, self.l, self.u
+        np.negative(qdd_star, out=q[:N_Q])
+        lo[:N_Q] = b_eom
+        up[:N_Q] = b_eom
+        lo[N_Q + 1:2 * N_Q] = qdd_lo
+        up[N_Q + 1:2 * N_Q] = qdd_hi
+        np.negative(tau_bound, out=lo[2 * N_Q:])
+        up[2 * N_Q:] = tau_bound
         core = self._core
         if core is not None:
             # the compiled solver directly: osqp's Python wrapper adds ~60 µs per tick (derivative cache, info
             # namespace), more than the solve itself; semantics are the same as OSQP.update()/solve().
-            core.update_data_vec(q=self.q, l=self.l, u=self.u)
+            core.update_data_vec(q=q, l=lo, u=up)
             core.update_data_mat(P_x=None, P_i=None, A_x=self._ax, A_i=None)
             core.solve()
             info = core.info
-            return QPResult(int(info.status_val), info.status, int(info.iter), float(info.solve_time),
-                            np.array(core.solution.x))
-        self.solver.update(q=self.q, l=self.l, u=self.u, Ax=self._ax)
+            return QPResult(info.status_val, info.status, info.iter, info.solve_time, np.array(core.solution.x))
+        self.solver.update(q=q, l=lo, u=up, Ax=self._ax)
         res = self.solver.solve(raise_error=False)
         return QPResult(int(res.info.status_val), res.info.status, int(res.info.iter), float(res.info.solve_time),
                         np.array(res.x))
 
 
-@dataclass(frozen=True, slots=True)
-class QPResult:
+class QPResult(NamedTuple):
+    """One OSQP solve (a named tuple: built every tick, so no dataclass machinery)."""
+
     status_val: int
     status: str
     iterations: int
@@ -258,6 +259,8 @@ class WeccController:
         if rotor.shape != (N_Q, N_Q):
             raise ValueError(f"model.rotor_matrix() must be 5x5, got {rotor.shape}")
         self._rotor = rotor
+        self._q5 = np.zeros(N_Q)     # the tick's sensor vectors (sample_vectors fills them)
+        self._v5 = np.zeros(N_Q)
         self._decay = math.exp(-p.dt / p.fallback_decay_time)
         self.reset()
 
@@ -298,7 +301,7 @@ class WeccController:
     def _update(self, sample: Any, gait: Any, tau_int: Any, tau_int_desired: Any) -> TorqueCommand:
         p = self.params
         c = self.counters
-        vectors = sample_vectors(sample)
+        vectors = sample_vectors(sample, self._q5, self._v5)
         reason = vectors if isinstance(vectors, str) else ""
         if not reason and not gait_is_valid(gait):
             reason = "gait state missing or invalid"
@@ -321,15 +324,16 @@ class WeccController:
             return zero_command(reason)
         q5, v5, _ = vectors
         qd = v5[1:]
+        state = int(gait.state)
         bound = torque_bound(qd, p.tau_max, p.p_max, p.eps_v)
         M, b, g = self.model_terms(q5, v5, gait)
         M = np.asarray(M, dtype=float) + self._rotor
-        qdd_star = self.virtual_mass.desired_acceleration(int(gait.state), tau_int, tau_des)   # (21)
+        qdd_star = self.virtual_mass.desired_acceleration(state, tau_int, tau_des)             # (21)
         tau_f = self.friction.compensation(qd, tau_int[1:])                                       # (11)
         b_eom = -np.asarray(b) - np.asarray(g) + tau_int                                        # (24), §10 item 3
         b_eom[1:] -= tau_f
         lo, hi = self.velocity_bounds(qd)                                                       # (27)
-        if not math.isfinite(float(M.sum() + b_eom.sum())):
+        if not math.isfinite(M.sum() + sum(b_eom.tolist())):
             c.hold += 1
             return self._hold("model terms not finite", bound)
         iters = 0
@@ -340,7 +344,7 @@ class WeccController:
             iters, solve_time = res.iterations, res.solve_time
             x = _solution(res)
             if x is not None:
-                return self._accept(x, bound, qdd_star, iters, solve_time, STATUS_OK, "")
+                return self._accept(x, bound, iters, solve_time, STATUS_OK, "")
             note = f"hard QP: {res.status}"
             if res.status_val not in _INFEASIBLE or self._soft is None:
                 c.hold += 1
@@ -353,13 +357,14 @@ class WeccController:
             c.hold += 1
             return self._hold(f"{note + '; ' if note else ''}slack QP: {res.status}", bound, iters, solve_time)
         if self._hard is None:  # 'always' mode: the slack QP is the controller itself
-            return self._accept(x, bound, qdd_star, iters, solve_time, STATUS_OK, "")
+            return self._accept(x, bound, iters, solve_time, STATUS_OK, "")
         c.slack += 1
         c.last_failure = f"{note}: velocity rows slackened"
-        return self._accept(x, bound, qdd_star, iters, solve_time, STATUS_FALLBACK, c.last_failure)
+        return self._accept(x, bound, iters, solve_time, STATUS_FALLBACK, c.last_failure)
 
-    def _accept(self, x: np.ndarray, bound: np.ndarray, qdd_star: np.ndarray, iters: int, solve_time: float,
-                status: str, reason: str) -> TorqueCommand:
+    def _accept(self, x: np.ndarray, bound: np.ndarray, iters: int, solve_time: float, status: str,
+                reason: str) -> TorqueCommand:
+        # x is the solver's solution copied for this tick: its slices are this command's own arrays
         tau_qp = x[N_Q:N_Q + N_TAU]
         # ADMM meets the bounds to eps_abs; make them exact (the final saturation of §4.4 step 8)
         tau = np.minimum(np.maximum(tau_qp, -bound), bound)
@@ -367,7 +372,7 @@ class WeccController:
         self._hold_ticks = 0
         if status == STATUS_OK:
             self.counters.ok += 1
-        return TorqueCommand(tau, status, iters, solve_time, reason, qdd=x[:N_Q].copy(), demand=tau_qp.copy())
+        return TorqueCommand(tau, status, iters, solve_time, reason, x[:N_Q], tau_qp)
 
     def _hold(self, reason: str, bound: np.ndarray, iters: int = 0, solve_time: float = 0.0) -> TorqueCommand:
         """Fallback: last feasible torque, clamped to the current bound, decayed to zero (§10 items 10, 14)."""
@@ -381,25 +386,35 @@ def _solution(res: QPResult) -> np.ndarray | None:
     if res.status_val not in _SOLVED:
         return None
     x = res.x
-    if x.size < N_Q + N_TAU or not math.isfinite(float(x.sum())):
+    if x.size < N_Q + N_TAU or not math.isfinite(sum(x.tolist())):   # NaN/inf propagate through the sum
         return None
     return x
 
 
-def sample_vectors(sample: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray] | str:
+def sample_vectors(sample: Any, q5: np.ndarray | None = None, v5: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | str:
     """(q5, v5, τ_joint) of a sensor sample, or why it cannot be used (a cheap all-finite test: NaN/inf
-    propagate through a sum)."""
+    propagate through a sum). ``q5``/``v5``: buffers (5) to fill and return instead of new arrays."""
     if sample is None:
         return "no sensor sample"
     try:
-        q5 = np.asarray(sample.q5, dtype=float)
-        v5 = np.asarray(sample.qd5, dtype=float)
-        tau_joint = np.asarray(sample.tau_joint, dtype=float)
+        q, qd = sample.q, sample.qd
+        if len(q) != 4 or len(qd) != 4:
+            return "sensor sample must have 4 joints"
+        q5 = np.empty(5) if q5 is None else q5
+        v5 = np.empty(5) if v5 is None else v5
+        q5[0] = sample.pitch
+        q5[1:] = q
+        v5[0] = sample.pitch_rate
+        v5[1:] = qd
+        tau_joint = sample.tau_joint
+        if type(tau_joint) is not np.ndarray or tau_joint.dtype != np.float64:
+            tau_joint = np.asarray(tau_joint, dtype=float)
     except (AttributeError, TypeError, ValueError):
         return "sensor sample malformed"
-    if q5.shape != (5,) or v5.shape != (5,) or tau_joint.shape != (4,):
+    if tau_joint.shape != (4,):
         return "sensor sample must have 4 joints"
-    if not math.isfinite(float(q5.sum() + v5.sum() + tau_joint.sum())):
+    if not math.isfinite(sum(q5.tolist()) + sum(v5.tolist()) + sum(tau_joint.tolist())):
         return "sensor sample has NaN/inf"
     return q5, v5, tau_joint
 

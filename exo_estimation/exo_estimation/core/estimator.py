@@ -104,12 +104,10 @@ def double_stance_estimate(model: ExoModel, q5, v5, tau_joint, alpha: float, gam
     m_rs = single_stance_estimate(model, q5, v5, tau_joint, "right")  # (17) right side
     J = model.other_ankle_jacobian(q5, "left")                          # J_r^(ls)
     dm = m_ls - m_rs
-    # 2x2 normal equations N S = J dm, solved explicitly (N = J J' is SPD: the legs are never parallel here)
-    n00 = float(J[0] @ J[0])
-    n01 = float(J[0] @ J[1])
-    n11 = float(J[1] @ J[1])
-    r0 = float(J[0] @ dm)
-    r1 = float(J[1] @ dm)
+    # 2x2 normal equations N S = J dm, solved explicitly (N = J J' is SPD: the legs are never parallel here);
+    # N and J dm from one Gram matrix of [J; dm] (the same dot products, one call)
+    A = np.vstack((J, dm))
+    (n00, n01, r0), (_, n11, r1) = np.dot(A, A.T).tolist()[:2]
     det = n00 * n11 - n01 * n01
     if not det > 1e-12 * max(n00 * n11, 1e-300):
         raise np.linalg.LinAlgError("double stance with coincident ankles: (19) is singular")
@@ -117,10 +115,9 @@ def double_stance_estimate(model: ExoModel, q5, v5, tau_joint, alpha: float, gam
     s_y = (n00 * r1 - n01 * r0) / det
     f_ly = alpha * s_y             # (8) corrected ratio row
     f_lx = gamma * f_ly            # (18)
-    f_r = np.array([s_x - f_lx, s_y - f_ly])
-    f_l = np.array([f_lx, f_ly])
-    tau = 0.5 * (m_ls + m_rs - J.T @ (f_r - f_l))
-    return tau, np.concatenate((f_r, f_l))
+    f_rx, f_ry = s_x - f_lx, s_y - f_ly
+    tau = 0.5 * (m_ls + m_rs - np.dot(J.T, np.array([f_rx - f_lx, f_ry - f_ly])))
+    return tau, np.array([f_rx, f_ry, f_lx, f_ly])
 
 
 def simplified_estimate_terms(model: ExoModel, q5, v5, tau_joint, left_stance: bool, right_stance: bool
@@ -142,6 +139,9 @@ class InteractionTorqueEstimator:
     def __init__(self, model: ExoModel, params: EstimatorParams | None = None):
         self.model = model
         self.params = params or EstimatorParams()
+        self._use_simplified = bool(self.params.use_simplified)
+        self._q5 = np.zeros(5)
+        self._v5 = np.zeros(5)
         self.reset()
 
     def reset(self) -> None:
@@ -157,7 +157,11 @@ class InteractionTorqueEstimator:
     def check_sample(sample: SensorSample) -> str:
         """Empty string when the sample is usable, else the reason."""
         q, qd, tau = sample.q, sample.qd, sample.tau_joint
-        if not (np.shape(q) == np.shape(qd) == np.shape(tau) == (4,)):
+        try:
+            shapes_ok = q.shape == qd.shape == tau.shape == (4,)
+        except AttributeError:
+            shapes_ok = np.shape(q) == np.shape(qd) == np.shape(tau) == (4,)
+        if not shapes_ok:
             return f"q, qd, tau_joint must have 4 entries (got {np.shape(q)}, {np.shape(qd)}, {np.shape(tau)})"
         # one dot product: finite iff every entry is (NaN and inf propagate); the exact check only on suspicion
         v = np.concatenate((q, qd, tau, sample.grf_left, sample.grf_right))
@@ -165,24 +169,38 @@ class InteractionTorqueEstimator:
             return "non-finite sensor value"
         return ""
 
+    def _vectors(self, sample: SensorSample) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q5, v5, tau_joint) of a checked sample, in buffers owned by the estimator (no per-tick allocation)."""
+        q5, v5 = self._q5, self._v5
+        q5[0] = sample.pitch
+        q5[1:] = sample.q
+        v5[0] = sample.pitch_rate
+        v5[1:] = sample.qd
+        tau = sample.tau_joint
+        if type(tau) is not np.ndarray or tau.dtype != np.float64:
+            tau = np.asarray(tau, dtype=float)
+        return q5, v5, tau
+
     def simplified_estimate(self, sample: SensorSample, gait: GaitEstimate) -> np.ndarray:
         """(20) per leg, sign corrected; leg phase from the gait state (stance when its foot is in contact)."""
-        return simplified_estimate_terms(self.model, sample.q5, sample.qd5, np.asarray(sample.tau_joint, float),
-                                         gait.left_stance, gait.right_stance)
+        q5, v5, tau = self._vectors(sample)
+        return simplified_estimate_terms(self.model, q5, v5, tau, gait.left_stance, gait.right_stance)
 
     def whole_body_estimate(self, sample: SensorSample, gait: GaitEstimate) -> tuple[np.ndarray, np.ndarray]:
         """(15) in single stance, (19) in double stance; returns (tau_int, DS forces or zeros)."""
-        q5, v5 = sample.q5, sample.qd5
-        tau = np.asarray(sample.tau_joint, float)
-        if gait.state == LEFT_STANCE:
+        q5, v5, tau = self._vectors(sample)
+        state = gait.state
+        if state == LEFT_STANCE:
             return single_stance_estimate(self.model, q5, v5, tau, "left"), _ZERO4
-        if gait.state == RIGHT_STANCE:
+        if state == RIGHT_STANCE:
             return single_stance_estimate(self.model, q5, v5, tau, "right"), _ZERO4
         gamma = 0.0 if self.params.gamma_zero else gait.gamma
         return double_stance_estimate(self.model, q5, v5, tau, gait.alpha, gamma)
 
     def update(self, sample: SensorSample, gait: GaitEstimate | None) -> TorqueEstimate:
-        t = float(sample.t) if np.isfinite(sample.t) else self._t_prev
+        t = float(sample.t)
+        if not math.isfinite(t):
+            t = self._t_prev
         if gait is None:
             return self._invalid(t, FLIGHT, "no gait state")
         state = gait.state
@@ -191,22 +209,22 @@ class InteractionTorqueEstimator:
             return self._invalid(t, state, reason)
         if state == FLIGHT:
             return self._invalid(t, state, "flight: no estimate (spec §10 item 10)")
-        if state not in (LEFT_STANCE, RIGHT_STANCE, DOUBLE_STANCE):
+        if state != LEFT_STANCE and state != RIGHT_STANCE and state != DOUBLE_STANCE:
             return self._invalid(t, state, f"unknown gait state {state}")
         if not (math.isfinite(gait.alpha) and math.isfinite(gait.gamma)):
             return self._invalid(t, state, "non-finite alpha/gamma")
         forces = _ZERO4
         try:
-            if self.params.use_simplified:
+            if self._use_simplified:
                 raw = self.simplified_estimate(sample, gait)
             else:
                 raw, forces = self.whole_body_estimate(sample, gait)
         except np.linalg.LinAlgError as exc:
             return self._invalid(t, state, f"estimate failed: {exc}")
-        if not np.all(np.isfinite(raw)):
+        if not math.isfinite(sum(raw.tolist())):   # NaN/inf propagate through the sum
             return self._invalid(t, state, "estimate not finite (ill-conditioned configuration)")
         y = self._filter(t, raw)
-        return TorqueEstimate(t=t, torque=y, valid=True, gait_state=state, raw=raw, forces=np.array(forces))
+        return TorqueEstimate(t, y, True, state, raw, "", forces.copy())
 
     def _filter(self, t: float, raw: np.ndarray) -> np.ndarray:
         dt = t - self._t_prev

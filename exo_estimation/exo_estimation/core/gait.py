@@ -17,6 +17,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 # exo_msgs/msg/GaitState.msg constants (kept equal; the node checks them against the message at start-up)
 FLIGHT = 0
 LEFT_STANCE = 1
@@ -135,7 +137,10 @@ class GaitStateMachine:
         (a restarted simulation or bag) resets the machine first.
         """
         try:
-            (flx, fly), (frx, fry) = grf_left, grf_right
+            if type(grf_left) is np.ndarray and type(grf_right) is np.ndarray:
+                (flx, fly), (frx, fry) = grf_left.tolist(), grf_right.tolist()   # plain floats, one call each
+            else:
+                (flx, fly), (frx, fry) = grf_left, grf_right
             flx, fly, frx, fry, t = float(flx), float(fly), float(frx), float(fry), float(t)
         except (TypeError, ValueError) as exc:
             raise GaitInputError(f"foot forces must be [x, y] pairs of numbers ({exc})") from exc
@@ -165,6 +170,4 @@ class GaitStateMachine:
         else:
             alpha = 0.5
         gamma = gamma_from_grf((flx, fly), p.gamma_max) if state == DOUBLE_STANCE else 0.0  # (18)
-        return GaitEstimate(t=t, state=state, left_stance=left_stance, right_stance=right_stance,
-                            alpha=alpha, gamma=gamma, left_force=fly, right_force=fry,
-                            time_in_state=t - self._t_change, changed=changed)
+        return GaitEstimate(t, state, left_stance, right_stance, alpha, gamma, fly, fry, t - self._t_change, changed)

@@ -22,6 +22,7 @@ and right stance terms and the Jacobians of the same sample costs one pinocchio 
 
 from __future__ import annotations
 
+import math
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -170,11 +171,15 @@ class ExoModel:
         self._leg_q7, self._leg_v7, self._leg_a7 = np.zeros(7), np.zeros(7), np.zeros(7)
         self._cache_key: tuple[bytes, bytes] | None = None
         self._kin_cache: _Kinematics | None = None
-        self._dyn_cache: FlightPass | None = None
-        self._bias_cache: dict[str, np.ndarray] = {}
-        self._leg_cache: dict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._dyn_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None   # (M, b, g) of the flight model
+        self._bias_left: np.ndarray | None = None   # stance_bias of the cached configuration, per stance
+        self._bias_right: np.ndarray | None = None
+        self._frame_left, self._frame_right = self._frames["left"], self._frames["right"]
+        self._leg_cache: dict[str, tuple] = {}   # leg -> (key, b + g, Jc, M, b, g) of the last leg pass
+        self._leg_idx = {leg: [2 + c for c in LEG_COORDS[leg]] for leg in _LEGS}
         # T_s = [[-J-hat_s], [I5]] (spec §3.2 item 5), lower block fixed
-        self._T = {leg: np.vstack((np.zeros((2, 5)), np.eye(5))) for leg in _LEGS}
+        self._T_left = np.vstack((np.zeros((2, 5)), np.eye(5)))
+        self._T_right = np.vstack((np.zeros((2, 5)), np.eye(5)))
 
     # ---------------------------------------------------------------- construction
     @classmethod
@@ -202,9 +207,14 @@ class ExoModel:
         return M, b, g
 
     def _kin(self, q5, v5) -> _Kinematics:
-        """Kinematics at (q5, v5), base at the origin and at rest: ankle Jacobians, positions, drifts (cached)."""
-        q5 = np.asarray(q5, dtype=float)
-        v5 = np.asarray(v5, dtype=float)
+        """Kinematics at (q5, v5), base at the origin and at rest: ankle Jacobians, positions, drifts (cached).
+
+        The cache holds one configuration: the gait machine, the estimator and the controller of one tick ask for
+        the same (q5, v5) and share one pinocchio pass (the key is the bytes of q5 and v5, so any change misses)."""
+        if type(q5) is not np.ndarray or q5.dtype != np.float64:
+            q5 = np.asarray(q5, dtype=float)
+        if type(v5) is not np.ndarray or v5.dtype != np.float64:
+            v5 = np.asarray(v5, dtype=float)
         if q5.shape != (5,) or v5.shape != (5,):
             raise ModelError(f"q5 and v5 must have 5 entries [theta0, LH, LK, RH, RK] (got {q5.shape}, {v5.shape})")
         key = (q5.tobytes(), v5.tobytes())
@@ -214,7 +224,7 @@ class ExoModel:
         q, v = self._q7, self._v7
         q[2:] = q5
         v[2:] = v5
-        fl, fr = self._frames["left"], self._frames["right"]
+        fl, fr = self._frame_left, self._frame_right
         lwa = pin.LOCAL_WORLD_ALIGNED
         # computeFrameJacobian returns a fresh 6x7 array: the views below own their data
         Jl = pin.computeFrameJacobian(m, d, q, fl, lwa)[:2, 2:]
@@ -225,21 +235,29 @@ class ExoModel:
         self._kin_cache = _Kinematics(Jl, Jr, al, ar)
         self._cache_key = key
         self._dyn_cache = None
-        self._bias_cache = {}
+        self._bias_left = self._bias_right = None
         return self._kin_cache
 
-    def _pass(self, q5, v5) -> FlightPass:
+    def _dynamics(self, q5, v5) -> tuple[_Kinematics, np.ndarray, np.ndarray, np.ndarray]:
+        """(kinematics, M_fly, b_fly, g_fly) at (q5, v5), one crba/gravity/nle pass per configuration (cached)."""
         k = self._kin(q5, v5)
-        if self._dyn_cache is None:
+        dyn = self._dyn_cache
+        if dyn is None:
             m, d = self.model, self.data
-            q, v = self._q7, self._v7
-            M = pin.crba(m, d, q)
-            M = 0.5 * (M + M.T)
+            q = self._q7
+            # pinocchio's Python crba returns M with the lower triangle copied from the upper: exactly symmetric,
+            # so 0.5 (M + M') would be M bit for bit; a copy suffices (data.M is reused by the next call)
+            M = pin.crba(m, d, q).copy()
             g = pin.computeGeneralizedGravity(m, d, q).copy()
-            b = pin.nonLinearEffects(m, d, q, v) - g
-            pl, pr = self._positions(q5)
-            self._dyn_cache = FlightPass(M, b, g, k.J_left, k.J_right, k.a_left, k.a_right, pl, pr)
-        return self._dyn_cache
+            b = pin.nonLinearEffects(m, d, q, self._v7) - g
+            dyn = self._dyn_cache = (M, b, g)
+        return k, dyn[0], dyn[1], dyn[2]
+
+    def _pass(self, q5, v5) -> FlightPass:
+        k, M, b, g = self._dynamics(q5, v5)
+        pl, pr = self._positions(q5)
+        return FlightPass(M.copy(), b.copy(), g.copy(), k.J_left.copy(), k.J_right.copy(), k.a_left.copy(),
+                          k.a_right.copy(), pl, pr)
 
     def flight_pass(self, q5, v5) -> FlightPass:
         """All flight-model quantities at (q5, v5) with the base at rest (spec §3.2 steps 2-4)."""
@@ -250,16 +268,21 @@ class ExoModel:
 
         One RNEA with the base acceleration that keeps the ankle still at q-ddot = 0 gives
         h = b_fly + g_fly - M_fly[:, :2] a_s, and b_s + g_s = T_s' h (spec §3.2 item 5)."""
-        self._check_leg(stance)
         k = self._kin(q5, v5)
-        out = self._bias_cache.get(stance)
+        left = stance == "left"
+        if not left and stance != "right":
+            self._check_leg(stance)
+        out = self._bias_left if left else self._bias_right
         if out is None:
-            J, a = (k.J_left, k.a_left) if stance == "left" else (k.J_right, k.a_right)
+            J, a = (k.J_left, k.a_left) if left else (k.J_right, k.a_right)
             acc = self._acc7
             acc[:2] = -a
             h = pin.rnea(self.model, self.data, self._q7, self._v7, acc)
-            out = h[2:] - J.T @ h[:2]
-            self._bias_cache[stance] = out
+            out = h[2:] - np.dot(J.T, h[:2])
+            if left:
+                self._bias_left = out
+            else:
+                self._bias_right = out
         return out.copy()
 
     # ---------------------------------------------------------------- stance models (1), (29)-(31)
@@ -269,48 +292,59 @@ class ExoModel:
             raise ModelError(f"stance/leg must be 'left' or 'right' (got {stance!r})")
         return stance
 
-    def _project(self, fp: FlightPass, stance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _project(self, k: _Kinematics, M_fly: np.ndarray, b_fly: np.ndarray, g_fly: np.ndarray, stance: str
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # spec §3.2 item 5: T_s = [[-J-hat_s], [I5]]; M_s = T'MT, g_s = T'g (39), b_s = T'(b - M[:, :2] a_s)
-        J = fp.J_left if stance == "left" else fp.J_right
-        a = fp.a_left if stance == "left" else fp.a_right
-        T = self._T[stance]
-        T[:2, :] = -J
+        if stance == "left":
+            J, a, T = k.J_left, k.a_left, self._T_left
+        else:
+            J, a, T = k.J_right, k.a_right, self._T_right
+        np.negative(J, out=T[:2, :])
         Tt = T.T
-        M = Tt @ fp.M @ T
-        g = Tt @ fp.g
-        b = Tt @ (fp.b - fp.M[:, :2] @ a)
+        M = np.dot(np.dot(Tt, M_fly), T)
+        g = np.dot(Tt, g_fly)
+        b = np.dot(Tt, b_fly - np.dot(M_fly[:, :2], a))
         return 0.5 * (M + M.T), b, g
 
     def stance_terms(self, q5, v5, stance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(1), (29)-(31): M_i (5x5), b_i (5), g_i (5) of the single-stance model, the ``stance`` ankle pinned."""
-        return self._project(self._pass(q5, v5), self._check_leg(stance))
+        if stance != "left" and stance != "right":
+            self._check_leg(stance)
+        return self._project(*self._dynamics(q5, v5), stance)
 
     def double_stance_terms(self, q5, v5, alpha: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(4)-(7): M_ds, b_ds, g_ds = alpha * X_ls + (1 - alpha) * X_rs; alpha (8) clipped to [0, 1]."""
-        if not np.isfinite(alpha):
+        a = float(alpha)
+        if not math.isfinite(a):
             raise ModelError(f"alpha = {alpha}: must be finite")
-        a = min(max(float(alpha), 0.0), 1.0)
-        fp = self._pass(q5, v5)
-        Ml, bl, gl = self._project(fp, "left")
-        Mr, br, gr = self._project(fp, "right")
-        return a * Ml + (1 - a) * Mr, a * bl + (1 - a) * br, a * gl + (1 - a) * gr
+        a = min(max(a, 0.0), 1.0)
+        dyn = self._dynamics(q5, v5)
+        Ml, bl, gl = self._project(*dyn, "left")
+        Mr, br, gr = self._project(*dyn, "right")
+        c = 1 - a
+        return a * Ml + c * Mr, a * bl + c * br, a * gl + c * gr
 
     def other_ankle_jacobian(self, q5, stance: str) -> np.ndarray:
         """(2), (16), (17): Jacobian (2x5) of the other ankle's position in the ``stance`` model (spec §3.2 item 6):
         J_r^(ls) = J-hat_r - J-hat_l, J_l^(rs) = J-hat_l - J-hat_r."""
-        self._check_leg(stance)
-        k = self._kin(q5, self._v5_for_jacobian(q5))
+        if stance != "left" and stance != "right":
+            self._check_leg(stance)
+        k = self._kin_at(q5)
         return k.J_right - k.J_left if stance == "left" else k.J_left - k.J_right
 
-    def _v5_for_jacobian(self, q5) -> np.ndarray:
-        # Jacobians do not depend on v: reuse the cached pass when q5 matches, else a pass at rest
-        if self._cache_key is not None and self._cache_key[0] == np.asarray(q5, dtype=float).tobytes():
-            return np.frombuffer(self._cache_key[1])
-        return np.zeros(5)
+    def _kin_at(self, q5) -> _Kinematics:
+        """The kinematics of the cached pass when its q5 matches (Jacobians do not depend on v), else a pass at
+        rest."""
+        if type(q5) is not np.ndarray or q5.dtype != np.float64:
+            q5 = np.asarray(q5, dtype=float)
+        key = self._cache_key
+        if key is not None and key[0] == q5.tobytes():
+            return self._kin_cache
+        return self._kin(q5, np.zeros(5))
 
     def ankle_jacobians(self, q5) -> tuple[np.ndarray, np.ndarray]:
         """J-hat_l, J-hat_r (2x5): the theta columns of the flight-model ankle Jacobians (App. D, (39)-(43))."""
-        k = self._kin(q5, self._v5_for_jacobian(q5))
+        k = self._kin_at(q5)
         return k.J_left.copy(), k.J_right.copy()
 
     def _positions(self, q5) -> tuple[np.ndarray, np.ndarray]:
@@ -339,11 +373,27 @@ class ExoModel:
 
     # ---------------------------------------------------------------- simplified per-leg models (10), App. C
     def _leg_pass(self, q5, v5, leg: str, leg_in_stance: bool, need_mass: bool):
-        self._check_leg(leg)
-        q5 = np.asarray(q5, dtype=float)
-        v5 = np.asarray(v5, dtype=float)
+        """(M, b, g) (or (None, b + g, None)) of one leg's 2R chain, cached per leg for the last (q5, v5, phase):
+        the estimate (20) and the simplified controller of one tick share one pinocchio pass per leg."""
+        if leg != "left" and leg != "right":
+            self._check_leg(leg)
+        if type(q5) is not np.ndarray or q5.dtype != np.float64:
+            q5 = np.asarray(q5, dtype=float)
+        if type(v5) is not np.ndarray or v5.dtype != np.float64:
+            v5 = np.asarray(v5, dtype=float)
         if q5.shape != (5,) or v5.shape != (5,):
             raise ModelError("q5 and v5 must have 5 entries [theta0, LH, LK, RH, RK]")
+        key = (q5.tobytes(), v5.tobytes(), bool(leg_in_stance))
+        cached = self._leg_cache.get(leg)
+        if cached is None or cached[0] != key:
+            cached = self._leg_bias_pass(q5, v5, leg, bool(leg_in_stance), key)
+        if not need_mass:
+            return None, cached[1], None
+        if cached[3] is None:
+            cached = self._leg_mass_pass(q5, leg, cached)
+        return cached[3], cached[4], cached[5]
+
+    def _leg_bias_pass(self, q5, v5, leg: str, leg_in_stance: bool, key: tuple) -> tuple:
         i, k = LEG_COORDS[leg]
         stance = leg if leg_in_stance else ("right" if leg == "left" else "left")
         m, d = self._leg_models[leg], self._leg_data[leg]
@@ -353,14 +403,23 @@ class ExoModel:
         v[2 + i] = v5[i]  # only the leg's own coordinates move (theta0 as the gravity reference only)
         v[2 + k] = v5[k]
         fid = self._frames[stance]
-        Jc = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL_WORLD_ALIGNED)[:2, [2 + i, 2 + k]]
+        idx = self._leg_idx[leg]
+        Jc = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL_WORLD_ALIGNED)[:2, idx]
         pin.forwardKinematics(m, d, q, v, self._zero7)
         acc[:2] = -pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear[:2]
         h = pin.rnea(m, d, q, v, acc)  # b + g - M[:, :2] a_s, as in stance_bias
-        idx = [2 + i, 2 + k]
         bg = h[idx] - Jc.T @ h[:2]
-        if not need_mass:
-            return None, bg, None
+        cached = (key, bg, Jc, None, None, None)
+        self._leg_cache[leg] = cached
+        return cached
+
+    def _leg_mass_pass(self, q5, leg: str, cached: tuple) -> tuple:
+        key, bg, Jc = cached[:3]
+        i, k = LEG_COORDS[leg]
+        m, d = self._leg_models[leg], self._leg_data[leg]
+        q = self._leg_q7
+        q[2:] = q5
+        idx = self._leg_idx[leg]
         g = pin.computeGeneralizedGravity(m, d, q)
         gs = g[idx] - Jc.T @ g[:2]
         M = pin.crba(m, d, q)
@@ -369,7 +428,9 @@ class ExoModel:
         Tc[:2] = -Jc
         Tc[2 + i, 0] = 1.0
         Tc[2 + k, 1] = 1.0
-        return Tc.T @ M @ Tc, bg - gs, gs
+        cached = (key, bg, Jc, Tc.T @ M @ Tc, bg - gs, gs)
+        self._leg_cache[leg] = cached
+        return cached
 
     def simplified_leg_terms(self, q5, v5, leg: str, leg_in_stance: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """App. C (32)-(34): M (2x2), b (2), g (2) of one leg as its own 2R chain (spec §3.2 item 7).
@@ -378,11 +439,12 @@ class ExoModel:
         Stance leg: its own ankle pinned (inverted 2R chain). Swing leg: the other ankle pinned, so the hip is fixed
         (a pendulum hanging from the hip).
         """
-        return self._leg_pass(q5, v5, leg, leg_in_stance, True)
+        M, b, g = self._leg_pass(q5, v5, leg, leg_in_stance, True)
+        return M.copy(), b.copy(), g.copy()
 
     def simplified_leg_bias(self, q5, v5, leg: str, leg_in_stance: bool) -> np.ndarray:
         """b + g (2) of simplified_leg_terms, the fast path of the estimate (20)."""
-        return self._leg_pass(q5, v5, leg, leg_in_stance, False)[1]
+        return self._leg_pass(q5, v5, leg, leg_in_stance, False)[1].copy()
 
     # ---------------------------------------------------------------- actuation
     def rotor_matrix(self) -> np.ndarray:
