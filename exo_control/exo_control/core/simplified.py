@@ -41,6 +41,9 @@ from exo_control.core.wecc import sample_vectors
 #: per leg: its 4-vector joint indices [hip, knee] and its 5-vector coordinates
 LEG_JOINTS = {"left": (0, 1), "right": (2, 3)}
 LEG_COORDS = {"left": (1, 2), "right": (3, 4)}
+# the same as slices (contiguous pairs), for the tick
+_LEFT_COORDS, _RIGHT_COORDS = slice(1, 3), slice(3, 5)
+_LEFT_JOINTS, _RIGHT_JOINTS = slice(0, 2), slice(2, 4)
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,6 +105,9 @@ class SimplifiedController:
         self.friction = self.params.friction()
         self.virtual_mass = VirtualMass(self.params.schedule(), self.params.dt)
         self._decay = math.exp(-self.params.dt / self.params.fallback_decay_time)
+        self._rotor2 = self.params.rotor_inertia * np.eye(2)   # G on the leg's 2x2 diagonal (§10 item 25)
+        self._q5 = np.zeros(5)
+        self._v5 = np.zeros(5)
         self.reset()
 
     def reset(self) -> None:
@@ -114,7 +120,7 @@ class SimplifiedController:
 
     def update(self, sample: Any, gait: Any, tau_int: Any, tau_int_desired: Any) -> TorqueCommand:
         p = self.params
-        vectors = sample_vectors(sample)
+        vectors = sample_vectors(sample, self._q5, self._v5)
         reason = vectors if isinstance(vectors, str) else ""
         if not reason and not gait_is_valid(gait):
             reason = "gait state missing or invalid"
@@ -137,12 +143,11 @@ class SimplifiedController:
         qd = v5[1:]
         qdd_star = self.virtual_mass.desired_acceleration(int(gait.state), tau_int, tau_des)   # (21)
         demand = np.empty(4)
-        for leg, in_stance in (("left", bool(gait.left_stance)), ("right", bool(gait.right_stance))):
+        for leg, in_stance, c, j in (("left", bool(gait.left_stance), _LEFT_COORDS, _LEFT_JOINTS),
+                                     ("right", bool(gait.right_stance), _RIGHT_COORDS, _RIGHT_JOINTS)):
             M2, b2, g2 = self.model.simplified_leg_terms(q5, v5, leg, in_stance)
-            c = list(LEG_COORDS[leg])
-            j = list(LEG_JOINTS[leg])
             # (10) as the forward model with rotor inertia, minus the estimate (20), plus friction (11)
-            demand[j] = ((np.asarray(M2) + p.rotor_inertia * np.eye(2)) @ qdd_star[c] + np.asarray(b2)
+            demand[j] = (np.dot(np.asarray(M2) + self._rotor2, qdd_star[c]) + np.asarray(b2)
                          + np.asarray(g2) - tau_int[c])
         demand += self.friction.compensation(qd, tau_int[1:])
         if not math.isfinite(float(demand.sum())):

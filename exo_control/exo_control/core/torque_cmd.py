@@ -83,6 +83,8 @@ def finite_vector(x: Any, n: int) -> np.ndarray | None:
     """``x`` as a float array of length ``n`` if it is one and all finite, else None."""
     if x is None:
         return None
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,):   # the hot path: no conversion
+        return x if math.isfinite(sum(x.tolist())) else None
     try:
         a = np.asarray(x, dtype=float).reshape(-1)
     except (TypeError, ValueError):
@@ -194,4 +196,8 @@ class FrictionModel:
 
 def torque_bound(qd: np.ndarray, tau_max: float, p_max: float, eps_v: float) -> np.ndarray:
     """(25)+(26): |τ| ≤ min(τ_max, P_max / max(|q̇|, ε_v)) per joint (§10 item 13)."""
-    return np.minimum(tau_max, p_max / np.maximum(np.abs(qd), eps_v))
+    v = qd.tolist() if type(qd) is np.ndarray else list(qd)
+    if not math.isfinite(sum(v)):   # NaN/inf: the array form, which propagates NaN
+        return np.minimum(tau_max, p_max / np.maximum(np.abs(np.asarray(qd, dtype=float)), eps_v))
+    # plain floats for the few joints (the same IEEE operations as the array form, a fraction of its overhead)
+    return np.array([min(tau_max, p_max / max(abs(x), eps_v)) for x in v])

@@ -185,6 +185,11 @@ class _VirtualMassQP:
                 indptr.append(len(data))
         self._ax = np.array(data)
         self._m_index = np.array(m_index)
+        # the M block as a strided view of the values: column j of M is A.x[6j : 6j + 5] (then its bound row)
+        self._ax_m = self._ax[:N_Q * (N_Q + 1)].reshape(N_Q, N_Q + 1)[:, :N_Q]
+        if not np.array_equal(np.flatnonzero(np.isin(np.arange(self._ax.size), self._m_index)),
+                              np.arange(N_Q * (N_Q + 1)).reshape(N_Q, N_Q + 1)[:, :N_Q].ravel()):
+            raise AssertionError("A pattern: the M block is not the first 5 entries of the first 5 columns")
         A = sp.csc_matrix((self._ax.copy(), np.array(rows), np.array(indptr)), shape=(m, n))
         self.l = np.zeros(m)
         self.u = np.zeros(m)
@@ -206,7 +211,7 @@ class _VirtualMassQP:
     def solve(self, M: np.ndarray, b_eom: np.ndarray, qdd_star: np.ndarray, qdd_lo: np.ndarray,
               qdd_hi: np.ndarray, tau_bound: np.ndarray) -> "QPResult":
         """Value-only update of the fixed pattern, then a warm-started solve."""
-        self._ax[self._m_index] = M.T.ravel()                 # column-major values of the M block
+        self._ax_m[:] = M.T                                    # column-major values of the M block
         q, lo, up = self.q, self.l, self.u
         np.negative(qdd_star, out=q[:N_Q])
         lo[:N_Q] = b_eom
@@ -287,8 +292,9 @@ class WeccController:
     def velocity_bounds(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(27) bounds on the joint accelerations, with q̇ clamped to ±q̇_max so they never invert."""
         p = self.params
-        qd_c = np.minimum(np.maximum(qd, -p.qd_max), p.qd_max)
-        return (-p.qd_max - qd_c) / p.dt, (p.qd_max - qd_c) / p.dt
+        v, dt = p.qd_max, p.dt
+        qd_c = [min(max(x, -v), v) for x in (qd.tolist() if type(qd) is np.ndarray else qd)]   # plain floats
+        return np.array([(-v - x) / dt for x in qd_c]), np.array([(v - x) / dt for x in qd_c])
 
     # -- the tick --------------------------------------------------------------------------------------------
     def update(self, sample: Any, gait: Any, tau_int: Any, tau_int_desired: Any) -> TorqueCommand:

@@ -177,6 +177,11 @@ class ExoModel:
         self._frame_left, self._frame_right = self._frames["left"], self._frames["right"]
         self._leg_cache: dict[str, tuple] = {}   # leg -> (key, b + g, Jc, M, b, g) of the last leg pass
         self._leg_idx = {leg: [2 + c for c in LEG_COORDS[leg]] for leg in _LEGS}
+        self._leg_T = {leg: np.zeros((7, 2)) for leg in _LEGS}
+        for leg, T in self._leg_T.items():
+            i, k = LEG_COORDS[leg]
+            T[2 + i, 0] = 1.0
+            T[2 + k, 1] = 1.0
         # T_s = [[-J-hat_s], [I5]] (spec §3.2 item 5), lower block fixed
         self._T_left = np.vstack((np.zeros((2, 5)), np.eye(5)))
         self._T_right = np.vstack((np.zeros((2, 5)), np.eye(5)))
@@ -226,10 +231,12 @@ class ExoModel:
         v[2:] = v5
         fl, fr = self._frame_left, self._frame_right
         lwa = pin.LOCAL_WORLD_ALIGNED
-        # computeFrameJacobian returns a fresh 6x7 array: the views below own their data
-        Jl = pin.computeFrameJacobian(m, d, q, fl, lwa)[:2, 2:]
-        Jr = pin.computeFrameJacobian(m, d, q, fr, lwa)[:2, 2:]
+        # one forward pass (q, v, q-ddot = 0) serves the joint Jacobians and the drifts; getFrameJacobian returns a
+        # fresh 6x7 array, so the views below own their data (same values as computeFrameJacobian, bit for bit)
         pin.forwardKinematics(m, d, q, v, self._zero7)
+        pin.computeJointJacobians(m, d)
+        Jl = pin.getFrameJacobian(m, d, fl, lwa)[:2, 2:]
+        Jr = pin.getFrameJacobian(m, d, fr, lwa)[:2, 2:]
         al = pin.getFrameClassicalAcceleration(m, d, fl, lwa).linear[:2]
         ar = pin.getFrameClassicalAcceleration(m, d, fr, lwa).linear[:2]
         self._kin_cache = _Kinematics(Jl, Jr, al, ar)
@@ -408,27 +415,24 @@ class ExoModel:
         pin.forwardKinematics(m, d, q, v, self._zero7)
         acc[:2] = -pin.getFrameClassicalAcceleration(m, d, fid, pin.LOCAL_WORLD_ALIGNED).linear[:2]
         h = pin.rnea(m, d, q, v, acc)  # b + g - M[:, :2] a_s, as in stance_bias
-        bg = h[idx] - Jc.T @ h[:2]
+        bg = h[idx] - np.dot(Jc.T, h[:2])
         cached = (key, bg, Jc, None, None, None)
         self._leg_cache[leg] = cached
         return cached
 
     def _leg_mass_pass(self, q5, leg: str, cached: tuple) -> tuple:
         key, bg, Jc = cached[:3]
-        i, k = LEG_COORDS[leg]
         m, d = self._leg_models[leg], self._leg_data[leg]
         q = self._leg_q7
         q[2:] = q5
         idx = self._leg_idx[leg]
         g = pin.computeGeneralizedGravity(m, d, q)
-        gs = g[idx] - Jc.T @ g[:2]
+        gs = g[idx] - np.dot(Jc.T, g[:2])
+        # crba's Python binding fills the lower triangle from the upper: M is exactly symmetric (no 0.5 (M + M'))
         M = pin.crba(m, d, q)
-        M = 0.5 * (M + M.T)
-        Tc = np.zeros((7, 2))  # the leg's two columns of T_s = [[-J-hat_s], [I5]]
-        Tc[:2] = -Jc
-        Tc[2 + i, 0] = 1.0
-        Tc[2 + k, 1] = 1.0
-        cached = (key, bg, Jc, Tc.T @ M @ Tc, bg - gs, gs)
+        Tc = self._leg_T[leg]  # the leg's two columns of T_s = [[-J-hat_s], [I5]] (identity rows fixed)
+        np.negative(Jc, out=Tc[:2])
+        cached = (key, bg, Jc, np.dot(np.dot(Tc.T, M), Tc), bg - gs, gs)
         self._leg_cache[leg] = cached
         return cached
 
