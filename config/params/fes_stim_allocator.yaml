@@ -19,6 +19,8 @@ stim_allocator_node:
     pretension_current: 0.2
     sync_current_max: 1.0
     lead_adds_pretension: true
+    torque_feedback_gain: 0.0            # cable topology only (fes_stim_allocator_cable.yaml); joint drives: off
+    torque_feedback_reference_lag: 0.0
     safety:
       watchdog: 0.01
       current_max_hip: 10.0

@@ -60,6 +60,19 @@ class AllocatorConfig:
     pretension_current: float = 0.2      # cable: follower (synchronization, D3) current [A]
     sync_current_max: float = 1.0        # cable: follower current limit [A]
     lead_adds_pretension: bool = True    # cable: lead current = pretension + |u| so the net torque is the command
+    # cable: P gain k_T of an inner joint-torque loop on the load-cell torque τ_m = r (T_+ − T_−), in the motor
+    # layer: i = i_u + k_T (i_u − τ_m / B_e). With the cable's first-order response lag T_c it turns the lag into
+    # T_c / (1 + k_T) at unit DC gain: the spec's T_c = 20 ms puts the hip rows of (11) (α = 20, k1 = 0.4 in
+    # degrees, 0.32 A/unit) at ~12° phase margin and the k4‖z_κ‖² relay term into a 5 Hz limit cycle that trips
+    # S3; k_T = 4 gives ~4 ms, where the loop behaves like the joint drives (exo_fes/README.md, lag sweep).
+    # 0 = off (joint drives: their own current loop already is fast).
+    torque_feedback_gain: float = 0.0
+    # cable: the inner loop compares τ_m with the command through a first-order lag T_f (this) instead of the raw
+    # command: i = i_u + k_T (F(s) i_u − τ_m / B_e), F = 1/(1 + T_f s). Closed loop τ/τ_u = (1 + k_T + T_f s) /
+    # ((1 + T_f s)(1 + k_T + T_c s)) ≈ a lag of T_f + T_c/(1 + k_T), but the 1 kHz sign chatter of (11) reaches
+    # the motors with gain 1 instead of 1 + k_T: amplified, it used up the S3 slew limit (1 A per tick) and the
+    # loop lost its bandwidth (k_T ≥ 3 without this filter tripped S3 within seconds). 0 = unfiltered.
+    torque_feedback_reference_lag: float = 0.0
 
     def validate(self) -> None:
         if self.topology not in ("bidirectional", "cable"):
@@ -152,6 +165,7 @@ class StimAllocator:
         """Explicit reset (S1): clears the latch and all output state."""
         self.latch.reset()
         self.current = np.zeros(self.n_motors)
+        self._i_ref = np.zeros(4)          # F(s) i_u of the torque feedback (cable)
         self._t_last: float | None = None
         self._muscle = np.zeros(2)        # chosen muscle per leg: +1 quadriceps, −1 hamstrings, 0 none
         self._muscle_since = np.full(2, -math.inf)
@@ -193,8 +207,13 @@ class StimAllocator:
             out[leg] = want
         return out
 
-    def update(self, t: float, u_kappa: np.ndarray, u_s: np.ndarray) -> AllocatorOutput:
-        """One tick: u_κ (4, kin units) and u_s (2, [left, right]) → stimulation + motor currents."""
+    def update(self, t: float, u_kappa: np.ndarray, u_s: np.ndarray,
+               measured_torque: np.ndarray | None = None) -> AllocatorOutput:
+        """One tick: u_κ (4, kin units) and u_s (2, [left, right]) → stimulation + motor currents.
+
+        ``measured_torque`` (4, N m, joint order): the motors' measured joint torque (load cells, D9) for the
+        cable topology's torque feedback (``torque_feedback_gain``); None = no feedback this tick.
+        """
         if self.latch.tripped:
             return self.safe_output(t)
         u_kappa = np.asarray(u_kappa, float)
@@ -238,6 +257,18 @@ class StimAllocator:
         imax_j = lim.current_max
         saturated = np.abs(i_joint_raw) > imax_j
         i_joint = np.clip(i_joint_raw, -imax_j, imax_j)
+        if c.torque_feedback_gain > 0.0 and measured_torque is not None:
+            tau_m = np.asarray(measured_torque, float).reshape(-1)
+            if tau_m.shape != (4,) or not np.all(np.isfinite(tau_m)):  # S11: a bad load-cell torque stops
+                self.trip(f"measured joint torque not 4 finite values: {tau_m}", t)
+                return self.safe_output(t)
+            # inner torque loop on the load cells (see torque_feedback_gain), then the same I_max clamp
+            if c.torque_feedback_reference_lag > 0.0:
+                self._i_ref += min(1.0, dt / c.torque_feedback_reference_lag) * (i_joint - self._i_ref)
+            else:
+                self._i_ref = i_joint.copy()
+            i_fb = i_joint + c.torque_feedback_gain * (self._i_ref - tau_m / c.torque_per_amp)
+            i_joint = np.clip(i_fb, -imax_j, imax_j)
         sigma_e = np.zeros(self.n_motors)
         if c.topology == "bidirectional":
             target = i_joint

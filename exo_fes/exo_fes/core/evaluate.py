@@ -10,9 +10,10 @@ moving-window integral (D10).
 
 from __future__ import annotations
 
+import json
 import math
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -139,10 +140,10 @@ def run_trial(spec: TrialSpec, progress=None) -> TrialLog:
         reasons += non_finite(q=s.q, qd=s.qd)
         if spec.estop_at is not None and t >= spec.estop_at:
             reasons.append("e-stop")
-        if reasons and (spec.stop_on_safety or "e-stop" in reasons):
-            for r in reasons:
+        if reasons and (spec.stop_on_safety or "e-stop" in reasons) and not alloc.stopped:
+            for r in reasons:  # the latch keeps the reasons that stopped it, not every tick's repeat
                 alloc.trip(r, t)
-        out = alloc.update(t, cmd.u_kappa, cmd.u_s)
+        out = alloc.update(t, cmd.u_kappa, cmd.u_s, s.joint_torque if alloc.cfg.topology == "cable" else None)
         freeze = out.saturated[[1, 3]]
         motor = out.joint_torque if alloc.cfg.topology == "bidirectional" else out.motor_current
         rig.step(motor, out.stim.pulse_width, out.stim.current, out.stim.frequency)
@@ -177,6 +178,25 @@ def run_trial(spec: TrialSpec, progress=None) -> TrialLog:
     return log
 
 
+def save_log(log: TrialLog, path) -> None:
+    """The whole 1 kHz log (float32, compressed), so the metrics can be recomputed without re-running."""
+    arrays = {f.name: getattr(log, f.name) for f in fields(log)}
+    out = {k: (v.astype(np.float32) if isinstance(v, np.ndarray) and v.dtype == np.float64 else v)
+           for k, v in arrays.items() if isinstance(v, np.ndarray)}
+    out["scalars"] = np.array(json.dumps({"recruit_flat": log.recruit_flat, "stop_reasons": list(log.stop_reasons),
+                                          "period": log.period}))
+    np.savez_compressed(path, **out)
+
+
+def load_log(path) -> TrialLog:
+    d = np.load(path)
+    sc = json.loads(str(d["scalars"]))
+    kw = {f.name: d[f.name].astype(np.float64) if d[f.name].dtype == np.float32 else d[f.name]
+          for f in fields(TrialLog) if f.name in d.files}
+    return TrialLog(**kw, recruit_flat=float(sc["recruit_flat"]), stop_reasons=tuple(sc["stop_reasons"]),
+                    period=float(sc["period"]))
+
+
 def moving_rms(x: np.ndarray, window: int) -> np.ndarray:
     """RMS over a moving window of ``window`` samples (valid part)."""
     c = np.concatenate(([0.0], np.cumsum(x * x)))
@@ -188,8 +208,29 @@ def moving_integral(x: np.ndarray, window: int, dt: float) -> np.ndarray:
     return (c[window:] - c[:-window]) * dt
 
 
+def gait_cycles(edges: np.ndarray, end: int, period: float, dt: float,
+                max_cycle_factor: float = 1.5) -> tuple[list[tuple[int, int]], int]:
+    """Gait cycles (start, stop sample) between consecutive right heel strikes that end before ``end``.
+
+    A cycle longer than ``max_cycle_factor`` reference periods spans a MISSED heel strike (on the hip-fixed rig
+    the foot sometimes skims the belt below the F_on = 20 N stance threshold, so no rising edge is seen): it
+    holds two strides, and time-normalising it as one cycle would compare mid-swing with stance. Such cycles
+    are left out of the per-cycle metrics and counted (the second return value).
+    """
+    out: list[tuple[int, int]] = []
+    missed = 0
+    for a, b in zip(edges[:-1], edges[1:]):
+        if b > end or b - a <= 10:
+            continue
+        if (b - a) * dt > max_cycle_factor * period:
+            missed += 1
+            continue
+        out.append((int(a), int(b)))
+    return out, missed
+
+
 def trial_metrics(log: TrialLog, spec: TrialSpec, period: float, dt: float = 1e-3,
-                  ramp_cycles: float = 5.0) -> dict[str, Any]:
+                  ramp_cycles: float = 5.0, max_cycle_factor: float = 1.5) -> dict[str, Any]:
     """Table 2 metrics per leg (§6) + the checks that need one trial's samples (C1-C4, C10-C13, C15, C16)."""
     # cycles start at right heel strike; analysis from the 6th cycle after the belt reached steady speed
     rhs = np.flatnonzero(log.rhs)
@@ -211,8 +252,10 @@ def trial_metrics(log: TrialLog, spec: TrialSpec, period: float, dt: float = 1e-
     if log.stopped.any():
         end = min(end, int(np.flatnonzero(log.stopped)[0]))
     w = int(round(period / dt))
+    cycles, missed = gait_cycles(cyc_edges, end, period, dt, max_cycle_factor)
     res: dict[str, Any] = {"speed_mph": spec.speed_mph, "seed": spec.seed, "label": spec.label,
                            "heel_strikes": int(rhs.size), "analysed_from": float(start * dt),
+                           "cycles_used": len(cycles), "cycles_missed_heel_strike": missed,
                            "stopped": bool(log.stopped.any()), "stop_reasons": list(log.stop_reasons),
                            "stopped_at": float(np.flatnonzero(log.stopped)[0] * dt) if log.stopped.any() else None}
     seg = slice(start, end)
@@ -227,24 +270,21 @@ def trial_metrics(log: TrialLog, spec: TrialSpec, period: float, dt: float = 1e-
         mr = moving_rms(x, w)
         res[f"{name}_rms"] = float(mr.mean())
         res[f"{name}_rms_sd"] = float(mr.std())
-        per_cycle = [e_deg[a:b, j].mean() for a, b in zip(cyc_edges[:-1], cyc_edges[1:]) if b <= end]
+        per_cycle = [e_deg[a:b, j].mean() for a, b in cycles]
         res[f"{name}_mean_err"] = float(np.mean(per_cycle)) if per_cycle else float("nan")
         res[f"{name}_mean_err_sd"] = float(np.std(per_cycle)) if per_cycle else float("nan")
         # C12 cycle-to-cycle consistency: group STD of the joint angle across cycles (time-normalised, 100 pts)
-        cycles = []
-        for a, b in zip(cyc_edges[:-1], cyc_edges[1:]):
-            if b <= end and b - a > 10:
-                idx = np.linspace(a, b - 1, 100).astype(int)
-                cycles.append(log.q[idx, j] * DEG)
-        res[f"{name}_cycle_std"] = float(np.std(np.array(cycles), axis=0).mean()) if len(cycles) > 2 else float("nan")
+        normed = [log.q[np.linspace(a, b - 1, 100).astype(int), j] * DEG for a, b in cycles]
+        res[f"{name}_cycle_std"] = float(np.std(np.array(normed), axis=0).mean()) if len(normed) > 2 else float("nan")
     for leg, kk in (("left", 0), ("right", 1)):
         es = log.e_s[seg, kk]
-        per_cycle = [log.e_s[a:b, kk].mean() for a, b in zip(cyc_edges[:-1], cyc_edges[1:]) if b <= end]
+        per_cycle = [log.e_s[a:b, kk].mean() for a, b in cycles]
         res[f"{leg}_es_mean"] = float(np.mean(per_cycle)) if per_cycle else float("nan")
         res[f"{leg}_es_sd"] = float(np.std(per_cycle)) if per_cycle else float("nan")
         mov = moving_integral(log.tau_d[:, kk] - log.tau_k[:, kk], w, dt)[max(start - w, 0):max(end - w, 0)]
         res[f"{leg}_es_window_mean"] = float(mov.mean()) if mov.size else float("nan")
         res[f"{leg}_es_window_sd"] = float(mov.std()) if mov.size else float("nan")
+        res[f"{leg}_es_abs_max"] = float(np.abs(es).max()) if es.size else float("nan")
         # C10: no drift: max |e_s| over the last 60 s <= 1.5 × max over 60-120 s (+ a small floor)
         n = log.t.size
         if n * dt >= 180 - 1e-6 and not log.stopped.any():
@@ -253,7 +293,6 @@ def trial_metrics(log: TrialLog, spec: TrialSpec, period: float, dt: float = 1e-
             res[f"{leg}_es_drift_ok"] = bool(late <= 1.5 * mid + 0.5)
         else:
             res[f"{leg}_es_drift_ok"] = None
-        _ = es
     # C1: antagonists never together; hips never stimulated (no hip channels exist); one lead per joint
     pw = log.pw
     res["c1_coactivation_samples"] = int(np.sum((pw[:, 0] > 0) & (pw[:, 1] > 0))
@@ -286,9 +325,7 @@ def trial_metrics(log: TrialLog, spec: TrialSpec, period: float, dt: float = 1e-
     bursts_ok = True
     switches = []
     lead_switches = []
-    for a, b in zip(cyc_edges[:-1], cyc_edges[1:]):
-        if b > end:
-            break
+    for a, b in cycles:
         for quad, ham in ((0, 1), (2, 3)):
             if not (np.any(pw[a:b, quad] > 0) and np.any(pw[a:b, ham] > 0)):
                 bursts_ok = False
@@ -307,6 +344,7 @@ def trial_metrics(log: TrialLog, spec: TrialSpec, period: float, dt: float = 1e-
     res["recruitment_flat_fraction"] = float(log.recruit_flat)
     res["knee_rms"] = float(np.nanmean([res["left_knee_rms"], res["right_knee_rms"]]))
     res["hip_rms"] = float(np.nanmean([res["left_hip_rms"], res["right_hip_rms"]]))
+    res["es_abs_max"] = float(np.nanmax([res["left_es_abs_max"], res["right_es_abs_max"]]))
     res["max_abs_knee_err"] = float(np.abs(e_deg[seg][:, [1, 3]]).max()) if end > start else float("nan")
     return res
 

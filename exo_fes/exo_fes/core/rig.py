@@ -113,6 +113,7 @@ class RigSensors:
     qd: np.ndarray         # [rad/s] filtered backward difference (4)
     tau_knee: np.ndarray   # [N m] measured motor knee torque [left, right] (strain gauge / load cells, D9)
     tension: np.ndarray    # [N] measured cable tensions (8), zeros for joint drives
+    joint_torque: np.ndarray | None = None  # [N m] (4) measured motor joint torque r (T_+ − T_−) (cable only)
 
 
 class FesRig:
@@ -213,7 +214,8 @@ class FesRig:
         else:
             tension = self.cables.tension + self.rng.normal(0.0, self.p.load_cell_noise, 8)
             r = self.cables.params.moment_arm
-            tau_knee = np.array([r * (tension[2] - tension[3]), r * (tension[6] - tension[7])])
+            joint_torque = r * (tension[0::2] - tension[1::2])
+            return RigSensors(self.t, q, qd, joint_torque[[1, 3]], tension, joint_torque)
         return RigSensors(self.t, q, qd, tau_knee, tension)
 
     # ---- dynamics -----------------------------------------------------------------------------------------

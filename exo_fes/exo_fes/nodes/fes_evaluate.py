@@ -24,7 +24,16 @@ from pathlib import Path
 
 import numpy as np
 
-from exo_fes.core.evaluate import PAPER, TrialSpec, run_trial, trial_metrics, with_delay
+from exo_fes.core.evaluate import PAPER, TrialSpec, load_log, run_trial, save_log, trial_metrics, with_delay
+
+#: bump when a change makes earlier trial results incomparable (2: the whole log is kept, per-cycle metrics leave
+#: out cycles that span a missed heel strike, cable torque feedback); older results are re-run, not reused
+RESULTS_VERSION = 2
+
+#: the cable topology's motor layer, as in config/params/fes_stim_allocator_cable.yaml (a unit test checks it)
+CABLE = {"topology": "cable", "torque_feedback_gain": 4.0, "torque_feedback_reference_lag": 0.003}
+#: ē_s against the sliding term of (18): paper gains, the sliding term 10x weaker, and off (k7 = k8 = 0)
+ES_VARIANTS = {"paper": {}, "sliding_0.1x": {"k7": 0.65, "k8": 0.005}, "sliding_off": {"k7": 0.0, "k8": 0.0}}
 
 VARIANTS = {
     "paper": {},
@@ -45,25 +54,33 @@ def _run_one(job: tuple[str, dict, str]) -> tuple[str, dict]:
     spec = TrialSpec(**spec_d)
     t0 = time.perf_counter()
     log = run_trial(spec)
-    period = log.period
-    res = trial_metrics(log, spec, period)
-    res["wall_time"] = time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    save_log(log, Path(out) / "trials" / f"{name}.log.npz")
+    res = score(name, spec_d, log)
+    res["wall_time"] = wall
+    _write(Path(out) / "trials" / f"{name}.json", res)
+    return name, res
+
+
+def _write(path: Path, res: dict) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(res, indent=1, default=float))
+    os.replace(tmp, path)
+
+
+def score(name: str, spec_d: dict, log) -> dict:
+    """The metrics of one trial from its log (used after a run and by --rescore)."""
+    spec = TrialSpec(**spec_d)
+    res = trial_metrics(log, spec, log.period)
     res["name"] = name
     res["spec"] = spec_d
+    res["results_version"] = RESULTS_VERSION
     if spec.estop_at is not None:
         k0 = int(round(spec.estop_at / 1e-3))
         res["c15_zero_from_estop_sample"] = bool(np.all(log.pw[k0:] == 0) and np.all(log.current[k0:] == 0))
         res["c15_latched"] = bool(log.stopped[k0:].all())
         res["c15_active_before"] = bool(np.any(log.pw[:k0] > 0) and np.any(log.current[:k0] != 0))
-    if spec_d.get("label", "").startswith("plot"):
-        a = int(round((spec.duration - 3 * period) / 1e-3))
-        np.savez_compressed(Path(out) / "trials" / f"{name}.npz", t=log.t[a:], q=log.q[a:], q_d=log.q_d[a:],
-                            pw=log.pw[a:], current=log.current[a:])
-    path = Path(out) / "trials" / f"{name}.json"
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(res, indent=1, default=float))
-    os.replace(tmp, path)
-    return name, res
+    return res
 
 
 def plan(args) -> dict[str, TrialSpec]:
@@ -82,8 +99,20 @@ def plan(args) -> dict[str, TrialSpec]:
     jobs["c14_kinematic_only"] = TrialSpec(speed_mph=0.8, seed=7, duration=min(60.0, args.duration), stiffness=False,
                                            label="c14")
     jobs["c15_estop"] = TrialSpec(speed_mph=0.8, seed=8, duration=12.0, estop_at=10.0, label="c15")
-    jobs["cable_0.8mph"] = TrialSpec(speed_mph=0.8, seed=9, duration=min(60.0, args.duration),
-                                     allocator={"topology": "cable"}, label="cable")
+    # the paper's rig: antagonistic cable pairs, the spec's cable lag, the paper controller (issue 6 follow-up)
+    for speed in (0.5, 0.8):
+        for seed in range(args.seeds):
+            jobs[f"cable_{speed}mph_s{seed}"] = TrialSpec(speed_mph=speed, seed=seed, duration=args.duration,
+                                                          allocator=CABLE, label="cable")
+    for lag in args.cable_lags:  # lag sweep, with and without the motor layer's torque feedback
+        for tag, alloc in (("fb", CABLE), ("nofb", {"topology": "cable"})):
+            jobs[f"cablelag_{tag}_{int(round(lag * 1000)):02d}ms"] = TrialSpec(
+                speed_mph=0.8, seed=100, duration=args.sweep_duration, allocator=alloc, cable={"cable_lag": lag},
+                label=f"cablelag:{tag}")
+    # ē_s (spec §10): the sliding term of (18) pins e_s; without it / weaker, e_s is free to grow
+    for tag, ctrl in ES_VARIANTS.items():
+        jobs[f"es_{tag}"] = TrialSpec(speed_mph=0.8, seed=101, duration=args.sweep_duration, controller=ctrl,
+                                      label=f"es:{tag}")
     if args.exo_sim:
         from exo_fes.core.exosim_plant import exosim_available
 
@@ -158,6 +187,56 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
             sweep.setdefault(variant, []).append((emd, r["knee_rms"], r["hip_rms"]))
             lines.append(f"| {emd} | {variant} | {r['knee_rms']:.2f} | {r['hip_rms']:.2f} | {r['stopped']} |")
     summary["sweep"] = sweep
+    # cable topology (the paper's rig)
+    cab = [r for n, r in sorted(results.items()) if n.startswith("cable_") and "mph_s" in n]
+    if cab:
+        lines += ["## Cable topology (antagonistic cable pairs, T_c = 20 ms, motor-layer torque feedback)", "",
+                  f"Allocator: `{CABLE}`; paper controller.", "",
+                  "| trial | RMS knee L/R (deg) | RMS hip L/R (deg) | stopped | hip current at I_max "
+                  "| lead switches/cycle |",
+                  "|---|---|---|---|---|---|"]
+        for r in cab:
+            lines.append(f"| {r['name']} | {r['left_knee_rms']:.2f} / {r['right_knee_rms']:.2f} | "
+                         f"{r['left_hip_rms']:.2f} / {r['right_hip_rms']:.2f} | "
+                         f"{r['stopped_at'] if r['stopped'] else 'no'} | {r['hip_current_saturated_fraction']:.2f} | "
+                         f"{r['c13_motor_lead_switches_per_cycle']:.0f} |")
+        kn = [r[f"{leg}_knee_rms"] for r in cab for leg in legs]
+        hp = [r[f"{leg}_hip_rms"] for r in cab for leg in legs]
+        summary["cable"] = {"knee_rms_mean": _mean_sd(kn)[0], "hip_rms_mean": _mean_sd(hp)[0],
+                            "knee_rms_worst": max(kn), "hip_rms_worst": max(hp),
+                            "stopped": [r["name"] for r in cab if r["stopped"]]}
+        lines += ["", f"Cable group mean knee {_mean_sd(kn)[0]:.2f}°, hip {_mean_sd(hp)[0]:.2f}°; worst leg-trial "
+                  f"knee {max(kn):.2f}° / hip {max(hp):.2f}° (paper 8.5 / 4.7).", ""]
+    lag = {}
+    for n, r in sorted(results.items()):
+        if n.startswith("cablelag_"):
+            tag, ms = n.split("_")[1], int(n.split("_")[2][:-2])
+            lag.setdefault(tag, []).append((ms, r["knee_rms"], r["hip_rms"], r["stopped_at"] if r["stopped"] else None))
+    if lag:
+        lines += ["## Cable response lag sweep (0.8 mph, paper controller)", "",
+                  "| T_c (ms) | torque feedback | RMS knee | RMS hip | safety stop at (s) |", "|---|---|---|---|---|"]
+        for tag in sorted(lag):
+            for ms, k, h, st in sorted(lag[tag]):
+                lines.append(f"| {ms} | {'on' if tag == 'fb' else 'off'} | {k:.2f} | {h:.2f} | {st or '-'} |")
+        lines.append("")
+        summary["cable_lag_sweep"] = lag
+    es = {n[3:]: r for n, r in results.items() if n.startswith("es_")}
+    if es:
+        lines += ["## ē_s against the sliding term of (18) (0.8 mph, 1 seed)", "",
+                  "| (18) | k7 | k8 | ē_s L/R controller's e_s (N m s) | ē_s L/R one-cycle window (N m s) | "
+                  "max abs(e_s) | RMS knee | RMS hip |", "|---|---|---|---|---|---|---|---|"]
+        for tag in ES_VARIANTS:
+            if tag not in es:
+                continue
+            r = es[tag]
+            ctrl = {**{"k7": 6.5, "k8": 0.05}, **ES_VARIANTS[tag]}
+            lines.append(f"| {tag} | {ctrl['k7']} | {ctrl['k8']} | {r['left_es_mean']:+.2f} / "
+                         f"{r['right_es_mean']:+.2f} | {r['left_es_window_mean']:+.2f} / "
+                         f"{r['right_es_window_mean']:+.2f} | {r.get('es_abs_max', float('nan')):.2f} | "
+                         f"{r['knee_rms']:.2f} | {r['hip_rms']:.2f} |")
+        lines.append("")
+        summary["es"] = {t: {k: es[t][k] for k in ("left_es_mean", "right_es_mean", "left_es_window_mean",
+                                                    "right_es_window_mean", "knee_rms", "hip_rms")} for t in es}
     # claims
     allres = [r for n, r in results.items() if "mph_s" in n or n.startswith(("c14", "cable"))]
     paper = summary["variants"].get("paper", {})
@@ -184,6 +263,9 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
     c15 = results.get("c15_estop")
     c["C15"] = bool(c15) and c15["c15_zero_from_estop_sample"] and c15["c15_latched"] and c15["c15_active_before"]
     c["C16"] = all(r["c16_fatigue_loss_max"] < 0.2 for r in main_p)
+    if cab:
+        c["CABLE"] = all(not r["stopped"] and max(r["left_knee_rms"], r["right_knee_rms"]) <= 8.5
+                         and max(r["left_hip_rms"], r["right_hip_rms"]) <= 4.7 for r in cab)
     summary["claims"] = c
     ex = {n: r for n, r in results.items() if n.startswith("exosim_")}
     if ex:
@@ -209,6 +291,7 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
         "C14": "kinematic-only loop stays bounded",
         "C15": "e-stop: all pw and currents 0 from the e-stop sample, latched",
         "C16": "fatigue loss < 20 % in 3 min",
+        "CABLE": "cable topology (T_c = 20 ms): every leg-trial within 8.5° knee / 4.7° hip, no safety stop",
     }
     lines += ["", "## Claims (§7.1)", "", "| claim | result | check |", "|---|---|---|"]
     for key, ok in c.items():
@@ -233,11 +316,13 @@ def plots(out: Path, results: dict, summary: dict) -> list[str]:
 
     made = []
     for variant in VARIANTS:
-        f = out / "trials" / f"{variant}_0.8mph_s0.npz"
+        f = out / "trials" / f"{variant}_0.8mph_s0.log.npz"
         if not f.exists():
             continue
-        d = np.load(f)
-        t = d["t"]
+        log = load_log(f)
+        a = max(0, log.t.size - int(round(3 * log.period / 1e-3)))  # the last three gait cycles
+        d = {"q": log.q[a:], "q_d": log.q_d[a:], "pw": log.pw[a:], "current": log.current[a:]}
+        t = log.t[a:]
         fig, ax = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
         for j, name in enumerate(("left hip", "left knee", "right hip", "right knee")):
             ax[j].plot(t, np.degrees(d["q_d"][:, j]), "k--", lw=1, label="reference")
@@ -298,11 +383,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=180.0, help="trial length [s] (paper: 180)")
     ap.add_argument("--sweep-duration", type=float, default=60.0)
     ap.add_argument("--emd", type=float, nargs="+", default=[0.0, 0.025, 0.05, 0.1], help="delay sweep [s]")
+    ap.add_argument("--cable-lags", type=float, nargs="+", default=[0.005, 0.01, 0.02, 0.03],
+                    help="cable response lag sweep T_c [s]")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--exo-sim", action="store_true", help="also run both variants on exo_sim's ExoSim (passive_leg)")
     ap.add_argument("--exo-sim-duration", type=float, default=60.0)
     ap.add_argument("--quick", action="store_true", help="1 seed, 40 s trials, 20 s sweep (smoke run)")
     ap.add_argument("--fresh", action="store_true", help="ignore finished trials in --out")
+    ap.add_argument("--rescore", action="store_true",
+                    help="recompute the metrics of finished trials from their saved logs (no re-run)")
     ap.add_argument("--only", nargs="+", default=None, metavar="PATTERN",
                     help="run only the trials whose names match these shell patterns (the summary uses all done)")
     args = ap.parse_args(argv)
@@ -318,11 +407,21 @@ def main(argv: list[str] | None = None) -> int:
     todo = []
     for name, spec in jobs.items():
         f = out / "trials" / f"{name}.json"
-        if args.only and not any(fnmatch.fnmatch(name, pat) for pat in args.only) and not f.exists():
+        if args.only and not any(fnmatch.fnmatch(name, pat) for pat in args.only):
+            if f.exists():  # not selected: the summary still uses its finished result if it is current
+                old = json.loads(f.read_text())
+                if _same_spec(old.get("spec") or {}, spec) and old.get("results_version") == RESULTS_VERSION:
+                    results[name] = old
             continue
         if f.exists() and not args.fresh:
             old = json.loads(f.read_text())
-            if _same_spec(old.get("spec") or {}, spec):
+            if _same_spec(old.get("spec") or {}, spec) and old.get("results_version") == RESULTS_VERSION:
+                log_file = out / "trials" / f"{name}.log.npz"
+                if args.rescore and log_file.exists():  # metrics changed, the trial did not: score its log again
+                    wall = old.get("wall_time")
+                    old = score(name, old["spec"], load_log(log_file))
+                    old["wall_time"] = wall
+                    _write(f, old)
                 results[name] = old
                 continue
         todo.append((name, asdict(spec), str(out)))

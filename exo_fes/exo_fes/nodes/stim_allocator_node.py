@@ -1,7 +1,8 @@
 """stim_allocator_node: the lower layer and output safety stage of the hybrid FES graph (spec §3.3-3.4, §8).
 
 In:  fes/joint_command (JointTorqueCommand from fes_controller_node: u_κ per joint, u_s per knee),
-     joint_states (S7 joint angles, S10 knee torque sensor range, S11), estop (std_msgs/Bool, S1),
+     joint_states (S7 joint angles, S10 knee torque sensor range, S11; with ``torque_feedback_gain`` > 0 its
+     effort is the load-cell joint torque r (T_+ − T_−) the cable motor layer feeds back), estop (S1),
      fes/controller_state (SafetyState: a controller stop is latched here too).
 Out: stim_cmd (exo_msgs/StimulationCommand: THE seam to a stimulator driver, see exo_fes/README.md),
      joint_torque_cmd (JointTorqueCommand, source "fes_allocator": the motor share per joint),
@@ -54,6 +55,7 @@ class StimAllocatorNode(Node):
         self.create_service(Trigger, "~/reset", self.on_reset)
         self._last_cmd: float | None = None
         self._last_js: float | None = None
+        self._effort = None  # latest joint_states effort (4): the motors' measured joint torque (cable load cells)
         self._active = False
         self._limiting = False
         self.create_timer(self.limits.watchdog / 2.0, self.on_watchdog)
@@ -116,6 +118,7 @@ class StimAllocatorNode(Node):
             self.stop(["joint_states without all four joints"])
             return
         q, qd, eff = arrays
+        self._effort = eff
         reasons = non_finite(q=q, qd=qd, knee_torque=eff[[1, 3]])
         if not reasons:
             reasons = joint_angle_violations(q, self.limits) + knee_torque_sensor_violations(eff[[1, 3]], self.limits)
@@ -130,7 +133,9 @@ class StimAllocatorNode(Node):
             self.stop([parsed])
             return
         u_kappa, u_s = parsed
-        out = self.alloc.update(stamp_to_sec(msg.header.stamp), u_kappa, u_s)
+        # cable topology: the motor layer's torque feedback uses the load-cell joint torque carried as effort
+        measured = self._effort if self.cfg.torque_feedback_gain > 0.0 else None
+        out = self.alloc.update(stamp_to_sec(msg.header.stamp), u_kappa, u_s, measured)
         self._limiting = bool(out.reasons) and not out.safe_state
         self.publish(out, msg.header.stamp)
         if out.safe_state:

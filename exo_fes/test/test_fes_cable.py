@@ -1,0 +1,125 @@
+"""The cable topology's motor layer (torque feedback on the load cells) and the cycle segmentation of the metrics."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from exo_fes.core.allocator import AllocatorConfig, StimAllocator
+from exo_fes.core.evaluate import TrialSpec, gait_cycles, run_trial, trial_metrics
+from exo_fes.core.safety import SafetyLimits
+from exo_fes.nodes.fes_evaluate import CABLE
+from exo_sim.core.cable import CableDrives, CableParams
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _cable_loop(cfg: AllocatorConfig, u_hip, n: int, cable_lag: float = 0.02) -> np.ndarray:
+    """Allocator + the §7.2 cable model in closed loop on the load-cell torque; returns the left hip torque."""
+    alloc = StimAllocator(cfg, SafetyLimits())
+    drives = CableDrives(CableParams(cable_lag=cable_lag), 1e-3)
+    out = np.zeros(n)
+    for k in range(n):
+        measured = drives.torque.copy()  # sensed before the step, as the rig does
+        a = alloc.update(k * 1e-3, np.array([u_hip(k), 0.0, 0.0, 0.0]), np.zeros(2), measured)
+        out[k] = drives.step(a.motor_current)[0]
+    return out
+
+
+def _rise_time(tau: np.ndarray, final: float) -> float:
+    return float(np.argmax(tau >= 0.632 * final)) * 1e-3
+
+
+def test_torque_feedback_shortens_the_cable_lag_at_unit_dc_gain():
+    base = {"topology": "cable"}
+    u = 10.0  # → 0.8 · 0.4 · 10 = 3.2 A → 12.8 N m nominal
+    nominal = 0.8 * 0.4 * u * 4.0
+    off = _cable_loop(AllocatorConfig.from_dict(base), lambda k: u, 300)
+    on = _cable_loop(AllocatorConfig.from_dict(CABLE), lambda k: u, 300)
+    assert off[-1] == pytest.approx(nominal, rel=0.01) and on[-1] == pytest.approx(nominal, rel=0.02)
+    t_off, t_on = _rise_time(off, nominal), _rise_time(on, nominal)
+    assert 0.018 <= t_off <= 0.026  # T_c + T_i of the model
+    # T_f + T_c / (1 + k_T) = 3 + 4 ms (+ the current loop and the slew limit)
+    assert t_on <= 0.5 * t_off, (t_on, t_off)
+    assert np.max(on) <= 1.1 * nominal  # no large overshoot of the inner loop
+
+
+def test_sign_chatter_is_not_amplified_by_the_filtered_reference():
+    """(11)'s sgn term flips every tick; the inner loop must not multiply it by 1 + k_T (it ate the slew budget)."""
+    chatter = lambda k: 1.0 * (1 if k % 2 else -1)  # noqa: E731  (±0.32 A: inside the slew limit)
+    cfg_f = AllocatorConfig.from_dict(CABLE)
+    cfg_raw = AllocatorConfig.from_dict({**CABLE, "torque_feedback_reference_lag": 0.0})
+    spread = {}
+    for tag, cfg in (("filtered", cfg_f), ("raw", cfg_raw)):
+        alloc = StimAllocator(cfg, SafetyLimits())
+        drives = CableDrives(CableParams(), 1e-3)
+        steps = []
+        for k in range(400):
+            a = alloc.update(k * 1e-3, np.array([chatter(k), 0.0, 0.0, 0.0]), np.zeros(2), drives.torque.copy())
+            drives.step(a.motor_current)
+            net = a.motor_current[0] - a.motor_current[1]
+            steps.append(net)
+        spread[tag] = float(np.std(np.diff(steps[200:])))
+    off = StimAllocator(AllocatorConfig.from_dict({"topology": "cable"}), SafetyLimits())
+    base_steps = [(lambda a: a.motor_current[0] - a.motor_current[1])(
+        off.update(k * 1e-3, np.array([chatter(k), 0.0, 0.0, 0.0]), np.zeros(2))) for k in range(400)]
+    base = float(np.std(np.diff(base_steps[200:])))
+    # filtered: gain 1 + k_T·|F| at the Nyquist rate (|F| = 0.2 for T_f = 3 ms at 1 kHz) = 1.8; raw: 1 + k_T = 5
+    assert spread["filtered"] <= 2.0 * base
+    assert spread["raw"] > 1.5 * spread["filtered"]
+
+
+def test_bad_load_cell_torque_stops_s11():
+    alloc = StimAllocator(AllocatorConfig.from_dict(CABLE), SafetyLimits())
+    ok = alloc.update(0.0, np.full(4, 5.0), np.zeros(2), np.zeros(4))
+    assert not ok.safe_state and np.any(ok.motor_current > 0)
+    out = alloc.update(0.001, np.full(4, 5.0), np.zeros(2), np.array([0.0, np.nan, 0.0, 0.0]))
+    assert out.safe_state and alloc.stopped and np.all(out.motor_current == 0) and out.stim.stop
+    assert np.all(alloc.update(0.002, np.full(4, 5.0), np.zeros(2), np.zeros(4)).motor_current == 0)  # latched
+
+
+def test_joint_drives_ignore_the_torque_feedback_by_default():
+    cfg = AllocatorConfig()  # bidirectional, feedback off: a measured torque changes nothing
+    a, b = StimAllocator(cfg, SafetyLimits()), StimAllocator(cfg, SafetyLimits())
+    for k in range(50):
+        u = np.array([3.0, -20.0, -4.0, 15.0]) * np.sin(k / 7)
+        oa = a.update(k * 1e-3, u, np.array([0.3, -0.2]))
+        ob = b.update(k * 1e-3, u, np.array([0.3, -0.2]), np.full(4, 7.0))
+        assert np.array_equal(oa.motor_current, ob.motor_current)
+
+
+def test_cable_params_file_is_the_evaluated_configuration():
+    p = yaml.safe_load((ROOT / "config/params/fes_stim_allocator_cable.yaml").read_text())
+    params = p["stim_allocator_node"]["ros__parameters"]
+    for k, v in CABLE.items():
+        assert params[k] == v, k
+
+
+def test_gait_cycles_leave_out_cycles_with_a_missed_heel_strike():
+    period, dt = 2.0, 1e-3
+    edges = np.array([0, 2000, 4010, 8000, 10000, 12005])  # 4010 → 8000 holds two strides
+    cycles, missed = gait_cycles(edges, 11000, period, dt)
+    assert cycles == [(0, 2000), (2000, 4010), (8000, 10000)] and missed == 1  # the last one ends after `end`
+
+
+@pytest.mark.slow
+def test_cable_topology_at_the_spec_lag_neither_trips_nor_oscillates():
+    """25 s on the paper's rig with T_c = 20 ms. Without the torque feedback this trips S3 after ~22 s (seed 9)
+    and the hips bang between ±I_max from the first seconds on (a ~5 Hz limit cycle)."""
+    spec = TrialSpec(speed_mph=0.8, seed=9, duration=25.0, allocator=CABLE)
+    log = run_trial(spec)
+    assert not log.stopped.any(), log.stop_reasons
+    a = 10000  # after the belt ramp
+    e = np.degrees(log.e[a:])
+    rms = np.sqrt((e ** 2).mean(axis=0))
+    assert rms[[0, 2]].max() < 4.7 and rms[[1, 3]].max() < 8.5, rms
+    # limit-cycle signature: the hip's net motor current swinging from +I_max to −I_max within 0.25 s
+    net = log.current[a:, [0, 4]] - log.current[a:, [1, 5]]
+    sat = np.sign(net) * (np.abs(net) >= 9.5)
+    flips = 0
+    for j in range(2):
+        idx = np.flatnonzero(sat[:, j])
+        flips += int(np.sum((np.diff(sat[idx, j]) != 0) & (np.diff(idx) < 250)))
+    assert flips <= 15 * 2, flips  # per hip: at most ~1 full swing a gait cycle (15 s / 2 s ≈ 7.5 cycles)
+    m = trial_metrics(log, spec, log.period)
+    assert m["c1_multi_lead_samples"] == 0 and m["c3_negative_cable_current"] == 0 and m["c3_slew_violations"] == 0
