@@ -245,10 +245,17 @@ class ExoSim:
         self._J4 = np.zeros((4, 7))
         self._J4l, self._J4r = self._J4[0:2], self._J4[2:4]
         self._ankle_p = (self.data.oMf[fl].translation, self.data.oMf[fr].translation)
-        self._fast_consts = (self.model, self.data, h, self.substeps, self.Kh7, self.Bh7, h * self.Kh7, self.D7,
-                             self.c07, self.c17, self.hc07, self.arm_c, self.inv_vs, self.has_friction, fl, fr,
+        # Scalar factors are held as vectors: numpy's array * array costs about half of array * Python float,
+        # and the products are the same numbers.
+        n = self.substeps
+        self._fast_consts = (self.model, self.data, h, n, self.Kh7, self.Bh7, h * self.Kh7, self.D7, self.c07,
+                             self.c17, self.hc07, self.arm_c, np.full(7, self.inv_vs), self.has_friction, fl, fr,
                              *self._ankle_p, -self.k_contact * self.c_gain, 1.0 / h, self.c_compliance, self.mu,
-                             self.G / h)
+                             np.full(7, h), np.full(7, float(n)), np.full(7, 0.5 * n * (n - 1)),
+                             np.full(4, float(n)), np.full(5, float(n)), np.full(4, self.G / h))
+        # the tick averages in ``step``: sums times 1 / n (and impulse sums times 1 / (n h))
+        self._inv4, self._inv5, self._n5 = np.full(4, 1.0 / n), np.full(5, 1.0 / n), np.full(5, float(n))
+        self._grf_scale = np.full((2, 2), 1.0 / n / h)
         if self.cuffs:
             self.Kc = np.asarray(c.cuff_stiffness, float)
             self.Dc = np.asarray(c.cuff_damping, float)
@@ -450,7 +457,9 @@ class ExoSim:
 
     def step(self, torque_cmd: np.ndarray, stim: StimInput | None = None) -> SensorSample:
         """Advance one control tick with the command held (zero-order hold); return the sensors at its end."""
-        cmd = np.asarray(torque_cmd, dtype=float).reshape(-1)
+        cmd = np.asarray(torque_cmd, dtype=float)
+        if cmd.ndim != 1:
+            cmd = cmd.reshape(-1)
         if cmd.size != 4:
             raise ValueError(f"ExoSim.step: torque_cmd needs 4 entries (LH, LK, RH, RK), got {cmd.size}")
         x0, x1, x2, x3 = cmd.tolist()
@@ -493,11 +502,10 @@ class ExoSim:
                 acc_link += tau_link
                 acc_fb += fb
         if self.learn_rate > 0.0:
-            self._learn(acc_fb / n * self.learn_mask)
+            self._learn(acc_fb / self._n5 * self.learn_mask)
         self.ticks += 1
         self.t = self.ticks * self.dt
-        inv = 1.0 / n
-        grf = acc_grf * (inv / h)
+        grf = acc_grf * self._grf_scale
         if not math.isfinite(float(self.q.dot(self.q) + self.v.dot(self.v))):
             # numerical failure: freeze at the last finite state and flag the trial as failed
             self.q, self.v = q_prev, v_prev
@@ -516,8 +524,10 @@ class ExoSim:
         _, y0, theta0 = self.q[:3].tolist()
         if y0 < self._fall_y or abs(theta0) > self._fall_pitch:
             self.fallen = True
-        tau_link = acc_link * inv
-        self._make_truth(acc_int * inv, acc_h * inv, tau_m, acc_f * inv, muscle, grf[0], grf[1], tau_link, events)
+        tau_link = acc_link * self._inv4
+        tau_h = acc_h * self._inv5
+        tau_int = tau_h if acc_int is acc_h else acc_int * self._inv5   # the same for the torque source (spec §9.2)
+        self._make_truth(tau_int, tau_h, tau_m, acc_f * self._inv4, muscle, grf[0], grf[1], tau_link, events)
         self._last_sample = self.sensors.measure(self.t, self.q, self.v, tau_link, grf[0], grf[1])
         return self._last_sample
 
@@ -647,7 +657,7 @@ class ExoSim:
         reuses M̃ and nle. Scalars are plain Python floats here (numpy scalar indexing costs more than the
         arithmetic). Returns the tick sums of (human feedback torque, friction, link torque)."""
         (model, data, h, n, Kh7, Bh7, hKh7, D7, c0, c17, hc0, armc, inv_vs, friction, fl, fr, pl, pr, cg, inv_h,
-         compliance, mu, G_h) = self._fast_consts
+         compliance, mu, h7, n7, tri7, n4, n5, G_h) = self._fast_consts
         hum0 = Kh7 * self._qr + Bh7 * self._vr         # human PD at the tick start, + feedforward
         hum0[2:] += ff
         Fk = hum0.copy()
@@ -694,13 +704,15 @@ class ExoSim:
                     near.append((py1, Jr))
                 touchdown = False
                 if near:
-                    v_free = v + h * aba(model, data, q, v, f)
+                    v_free = v + h7 * aba(model, data, q, v, f)
                     touchdown = any(py + h * float(Jc[1].dot(v_free)) <= 0.0 for py, Jc in near)
                 if not touchdown:
                     if la and ra:
                         a0, a1 = anchor.tolist()
-                        a = kkt(model, data, f, J4, (J4.dot(v) - (cg * (px0 - a0), cg * py0, cg * (px1 - a1),
-                                                               cg * py1)) * inv_h, compliance)
+                        j0, j1, j2, j3 = J4.dot(v).tolist()
+                        gamma = ((j0 - cg * (px0 - a0)) * inv_h, (j1 - cg * py0) * inv_h,
+                                 (j2 - cg * (px1 - a1)) * inv_h, (j3 - cg * py1) * inv_h)
+                        a = kkt(model, data, f, J4, np.array(gamma), compliance)
                         lt0, ln0, lt1, ln1 = data.lambda_c.tolist()
                         if ln0 < 0.0 or abs(lt0) > mu * ln0 or ln1 < 0.0 or abs(lt1) > mu * ln1:
                             a = None        # slip or release: the general solver decides
@@ -711,8 +723,9 @@ class ExoSim:
                             grf[3] += ln1 * h
                     elif la or ra:
                         J, px, py, i = (Jl, px0, py0, 0) if la else (Jr, px1, py1, 1)
-                        a = kkt(model, data, f, J, (J.dot(v) - (cg * (px - float(anchor[i])), cg * py)) * inv_h,
-                                compliance)
+                        j0, j1 = J.dot(v).tolist()
+                        gamma = ((j0 - cg * (px - float(anchor[i]))) * inv_h, (j1 - cg * py) * inv_h)
+                        a = kkt(model, data, f, J, np.array(gamma), compliance)
                         lt, ln = data.lambda_c.tolist()
                         if ln < 0.0 or abs(lt) > mu * ln:
                             a = None
@@ -723,7 +736,7 @@ class ExoSim:
                         a = aba(model, data, q, v, f)
             if a is None:   # touch-down, slip or release: the general path for this substep
                 self._Jall[:] = J4
-                v_free = v + h * aba(model, data, q, v, f)
+                v_free = v + h7 * aba(model, data, q, v, f)
                 a = (self._contacts(q, v_free, pin.computeMinverse(model, data, q), acc_grf) - v) * inv_h
             if k:
                 q_sum += q
@@ -732,19 +745,19 @@ class ExoSim:
                 v0 = v
                 q_sum = q.copy()
                 v_sum = v.copy()
-            v = v + h * a
-            q = q + h * v
+            v = v + h7 * a
+            q = q + h7 * v
         self.q, self.v = q, v
         self._Jall[:] = J4          # the last substep's ankle Jacobians (``_loading_response`` reads them)
         acc_grf += np.array(grf).reshape(2, 2)
         # tick sums from the substep sums: the human torque, friction (11), and the gauge τ_m − τ_f − G q̈
-        hum_sum = n * hum0 + (0.5 * n * (n - 1)) * hF1 - Kh7 * q_sum - Bh7 * v_sum
+        hum_sum = n7 * hum0 + tri7 * hF1 - Kh7 * q_sum - Bh7 * v_sum     # tri7 = n (n − 1) / 2
         if pk_sum is not None:
             hum_sum += pk_sum
         acc_h += hum_sum[2:]
         tau_f_sum = (c0 * th_sum + c17 * v_sum)[3:]
-        link_acc = n * tau_m - tau_f_sum - G_h * (v[3:] - v0[3:])
-        fb_sum = (acc_h - n * ff) * self.learn_mask
+        link_acc = n4 * tau_m - tau_f_sum - G_h * (v[3:] - v0[3:])
+        fb_sum = (acc_h - n5 * ff) * self.learn_mask
         return fb_sum, tau_f_sum, link_acc
 
     def _substep(self, tau_m: np.ndarray, muscle: np.ndarray, ff: np.ndarray, tk: float, acc_grf: np.ndarray):
