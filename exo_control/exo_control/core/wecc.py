@@ -264,6 +264,10 @@ class WeccController:
         if rotor.shape != (N_Q, N_Q):
             raise ValueError(f"model.rotor_matrix() must be 5x5, got {rotor.shape}")
         self._rotor = rotor
+        self._mass_bias = getattr(model, "stance_mass_bias", None)
+        self._ds_mass_bias = getattr(model, "double_stance_mass_bias", None)
+        if self._ds_mass_bias is None:
+            self._mass_bias = None
         self._q5 = np.zeros(N_Q)     # the tick's sensor vectors (sample_vectors fills them)
         self._v5 = np.zeros(N_Q)
         self._decay = math.exp(-p.dt / p.fallback_decay_time)
@@ -288,6 +292,19 @@ class WeccController:
         if gait.state == RIGHT_STANCE:
             return self.model.stance_terms(q5, v5, "right")
         return self.model.double_stance_terms(q5, v5, float(gait.alpha))
+
+    def model_mass_bias(self, q5: np.ndarray, v5: np.ndarray, gait: Any) -> tuple[np.ndarray, np.ndarray]:
+        """(M_i, b_i + g_i), all the QP (24) needs: from the model's combined terms when it has them (ExoModel:
+        b_i + g_i is the estimator's pass of the same configuration), else from model_terms."""
+        if self._mass_bias is None:
+            M, b, g = self.model_terms(q5, v5, gait)
+            return np.asarray(M, dtype=float), np.asarray(b, dtype=float) + np.asarray(g, dtype=float)
+        state = gait.state
+        if state == LEFT_STANCE:
+            return self._mass_bias(q5, v5, "left")
+        if state == RIGHT_STANCE:
+            return self._mass_bias(q5, v5, "right")
+        return self._ds_mass_bias(q5, v5, float(gait.alpha))
 
     def velocity_bounds(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(27) bounds on the joint accelerations, with q̇ clamped to ±q̇_max so they never invert."""
@@ -332,11 +349,11 @@ class WeccController:
         qd = v5[1:]
         state = int(gait.state)
         bound = torque_bound(qd, p.tau_max, p.p_max, p.eps_v)
-        M, b, g = self.model_terms(q5, v5, gait)
-        M = np.asarray(M, dtype=float) + self._rotor
+        M, bg = self.model_mass_bias(q5, v5, gait)
+        M = M + self._rotor
         qdd_star = self.virtual_mass.desired_acceleration(state, tau_int, tau_des)             # (21)
         tau_f = self.friction.compensation(qd, tau_int[1:])                                       # (11)
-        b_eom = -np.asarray(b) - np.asarray(g) + tau_int                                        # (24), §10 item 3
+        b_eom = tau_int - bg                                                                    # (24), §10 item 3
         b_eom[1:] -= tau_f
         lo, hi = self.velocity_bounds(qd)                                                       # (27)
         if not math.isfinite(M.sum() + sum(b_eom.tolist())):

@@ -171,7 +171,8 @@ class ExoModel:
         self._leg_q7, self._leg_v7, self._leg_a7 = np.zeros(7), np.zeros(7), np.zeros(7)
         self._cache_key: tuple[bytes, bytes] | None = None
         self._kin_cache: _Kinematics | None = None
-        self._dyn_cache: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None   # (M, b, g) of the flight model
+        self._mass_cache: np.ndarray | None = None    # M of the flight model at the cached configuration
+        self._dyn_cache: tuple[np.ndarray, np.ndarray] | None = None   # (b, g) of the flight model
         self._bias_left: np.ndarray | None = None   # stance_bias of the cached configuration, per stance
         self._bias_right: np.ndarray | None = None
         self._frame_left, self._frame_right = self._frames["left"], self._frames["right"]
@@ -241,24 +242,32 @@ class ExoModel:
         ar = pin.getFrameClassicalAcceleration(m, d, fr, lwa).linear[:2]
         self._kin_cache = _Kinematics(Jl, Jr, al, ar)
         self._cache_key = key
+        self._mass_cache = None
         self._dyn_cache = None
         self._bias_left = self._bias_right = None
         return self._kin_cache
 
+    def _mass(self, q5, v5) -> tuple[_Kinematics, np.ndarray]:
+        """(kinematics, M_fly) at (q5, v5): one crba per configuration (cached)."""
+        k = self._kin(q5, v5)
+        M = self._mass_cache
+        if M is None:
+            # pinocchio's Python crba returns M with the lower triangle copied from the upper: exactly symmetric,
+            # so 0.5 (M + M') would be M bit for bit; a copy suffices (data.M is reused by the next call)
+            M = self._mass_cache = pin.crba(self.model, self.data, self._q7).copy()
+        return k, M
+
     def _dynamics(self, q5, v5) -> tuple[_Kinematics, np.ndarray, np.ndarray, np.ndarray]:
         """(kinematics, M_fly, b_fly, g_fly) at (q5, v5), one crba/gravity/nle pass per configuration (cached)."""
-        k = self._kin(q5, v5)
+        k, M = self._mass(q5, v5)
         dyn = self._dyn_cache
         if dyn is None:
             m, d = self.model, self.data
             q = self._q7
-            # pinocchio's Python crba returns M with the lower triangle copied from the upper: exactly symmetric,
-            # so 0.5 (M + M') would be M bit for bit; a copy suffices (data.M is reused by the next call)
-            M = pin.crba(m, d, q).copy()
             g = pin.computeGeneralizedGravity(m, d, q).copy()
             b = pin.nonLinearEffects(m, d, q, self._v7) - g
-            dyn = self._dyn_cache = (M, b, g)
-        return k, dyn[0], dyn[1], dyn[2]
+            dyn = self._dyn_cache = (b, g)
+        return k, M, dyn[0], dyn[1]
 
     def _pass(self, q5, v5) -> FlightPass:
         k, M, b, g = self._dynamics(q5, v5)
@@ -271,14 +280,16 @@ class ExoModel:
         return self._pass(q5, v5)
 
     def stance_bias(self, q5, v5, stance: str) -> np.ndarray:
-        """b_i + g_i (5) of the ``stance`` model, the fast path of the estimator (15)-(17).
+        """b_i + g_i (5) of the ``stance`` model, the fast path of the estimator (15)-(17)."""
+        if stance != "left" and stance != "right":
+            self._check_leg(stance)
+        return self._stance_bias(self._kin(q5, v5), stance == "left").copy()
+
+    def _stance_bias(self, k: _Kinematics, left: bool) -> np.ndarray:
+        """b_s + g_s of the cached configuration (read-only, shared by the estimator and the controller).
 
         One RNEA with the base acceleration that keeps the ankle still at q-ddot = 0 gives
         h = b_fly + g_fly - M_fly[:, :2] a_s, and b_s + g_s = T_s' h (spec §3.2 item 5)."""
-        k = self._kin(q5, v5)
-        left = stance == "left"
-        if not left and stance != "right":
-            self._check_leg(stance)
         out = self._bias_left if left else self._bias_right
         if out is None:
             J, a = (k.J_left, k.a_left) if left else (k.J_right, k.a_right)
@@ -290,7 +301,7 @@ class ExoModel:
                 self._bias_left = out
             else:
                 self._bias_right = out
-        return out.copy()
+        return out
 
     # ---------------------------------------------------------------- stance models (1), (29)-(31)
     @staticmethod
@@ -299,19 +310,44 @@ class ExoModel:
             raise ModelError(f"stance/leg must be 'left' or 'right' (got {stance!r})")
         return stance
 
+    def _project_mass(self, k: _Kinematics, M_fly: np.ndarray, stance: str) -> np.ndarray:
+        # spec §3.2 item 5: T_s = [[-J-hat_s], [I5]]; M_s = T'MT (29), symmetrized against round-off
+        if stance == "left":
+            J, T = k.J_left, self._T_left
+        else:
+            J, T = k.J_right, self._T_right
+        np.negative(J, out=T[:2, :])
+        M = np.dot(np.dot(T.T, M_fly), T)
+        return 0.5 * (M + M.T)
+
     def _project(self, k: _Kinematics, M_fly: np.ndarray, b_fly: np.ndarray, g_fly: np.ndarray, stance: str
                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        # spec §3.2 item 5: T_s = [[-J-hat_s], [I5]]; M_s = T'MT, g_s = T'g (39), b_s = T'(b - M[:, :2] a_s)
-        if stance == "left":
-            J, a, T = k.J_left, k.a_left, self._T_left
-        else:
-            J, a, T = k.J_right, k.a_right, self._T_right
-        np.negative(J, out=T[:2, :])
+        # spec §3.2 item 5: g_s = T'g (39), b_s = T'(b - M[:, :2] a_s), with T_s as set by _project_mass
+        M = self._project_mass(k, M_fly, stance)
+        a, T = (k.a_left, self._T_left) if stance == "left" else (k.a_right, self._T_right)
         Tt = T.T
-        M = np.dot(np.dot(Tt, M_fly), T)
         g = np.dot(Tt, g_fly)
         b = np.dot(Tt, b_fly - np.dot(M_fly[:, :2], a))
-        return 0.5 * (M + M.T), b, g
+        return M, b, g
+
+    def stance_mass_bias(self, q5, v5, stance: str) -> tuple[np.ndarray, np.ndarray]:
+        """(M_i, b_i + g_i) of the single-stance model: what the QP (24) needs, without the separate gravity and
+        Coriolis passes (b_i + g_i is the estimator's stance_bias of the same configuration, computed once)."""
+        if stance != "left" and stance != "right":
+            self._check_leg(stance)
+        k, M = self._mass(q5, v5)
+        return self._project_mass(k, M, stance), self._stance_bias(k, stance == "left").copy()
+
+    def double_stance_mass_bias(self, q5, v5, alpha: float) -> tuple[np.ndarray, np.ndarray]:
+        """(M_ds, b_ds + g_ds) (4)-(7), alpha clipped to [0, 1], as stance_mass_bias for double stance."""
+        a = float(alpha)
+        if not math.isfinite(a):
+            raise ModelError(f"alpha = {alpha}: must be finite")
+        a = min(max(a, 0.0), 1.0)
+        k, M = self._mass(q5, v5)
+        c = 1 - a
+        return (a * self._project_mass(k, M, "left") + c * self._project_mass(k, M, "right"),
+                a * self._stance_bias(k, True) + c * self._stance_bias(k, False))
 
     def stance_terms(self, q5, v5, stance: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(1), (29)-(31): M_i (5x5), b_i (5), g_i (5) of the single-stance model, the ``stance`` ankle pinned."""
