@@ -30,7 +30,10 @@ def can_graph(graph, graph_env, domain_id):
     bridge = graph.start("can_bridge", [bridge_exe, "--ros-args", "-p", "interface:=serial_fast",
                                         "-p", f"channel:=socket://127.0.0.1:{port}", "-p", f"rate:={RATE}",
                                         "-p", "hub_node_id:=10", "-p", "hub_every:=1",
-                                        "-p", "max_missed_cycles:=20", "-p", "heartbeat_timeout:=1.0",
+                                        # can_sim.launch.yaml's supervision: the default max_missed_cycles
+                                        # (2); stalls of the whole emulator process are tolerated longer
+                                        "-p", "max_missed_cycles:=2", "-p", "max_stalled_cycles:=100",
+                                        "-p", "heartbeat_timeout:=0.5",
                                         "-p", "command_timeout:=0.2",
                                         "-p", "quick_stop_delay:=5.0"], graph_env)
     assert bridge.wait_for_line("can_bridge up", 20.0), "\n".join(bridge.lines)
@@ -134,6 +137,7 @@ def test_bridge_process_is_a_drop_in_peer_of_the_simulator(can_graph, ros_side):
                   5.0), p.last(p.safety)
     assert p.wait(lambda: any(s.level in (2, b"\x02") and "left_knee" in s.name and "0x2310" in s.message
                               for d in p.after(p.diag, t_fault) for s in d.status), 5.0)
+    assert all("left_knee (node 2)" in r for r in p.last(p.safety).reasons), p.last(p.safety).reasons  # no other
     t_seen = time.monotonic()
     time.sleep(0.3)
     late = p.after(p.js, t_seen)

@@ -6,15 +6,19 @@ launch:
   - arg: {name: can_port, default: "29536", description: "TCP port of the emulated CAN bus relay on 127.0.0.1"}
   - arg: {name: rate, default: "333.33", description: "SYNC / control rate [Hz]"}
   - arg: {name: can_interface, default: "serial_fast", description: "serial_fast (chunked reads) or serial (python-can's own class; per-byte reads, too slow for 333 Hz on a loaded machine)"}
-  # Supervision is loosened here, and only here: the emulated drives are Python threads in another process behind
-  # a TCP relay that forwards frame by frame, so on this shared 2-core machine their answers are sometimes late by
-  # several periods (a bridge over the relay, exo_hw_can/README.md "Why can_sim loosens the supervision": load 5,
-  # 333 Hz, 10 s: 0.2 % of SYNCs answered only partly, 1-3 % answered by no drive, in runs up to 9 SYNCs; the
-  # same with plant simple, so not the sim core). With the hardware defaults (2 / 10 / 0.15 s) the launch trips
-  # within seconds at that load. Real drives answer in hardware within the SYNC's cycle: keep the defaults there.
-  - arg: {name: max_missed_cycles, default: "20", description: "SYNCs a drive may leave unanswered while others answer (emulated network on a shared, loaded machine: 20; hardware default 2)"}
-  - arg: {name: max_stalled_cycles, default: "50", description: "SYNCs no drive answers before all are lost (emulated: 50; hardware default 10)"}
-  - arg: {name: heartbeat_timeout, default: "1.0", description: "[s] heartbeat consumer time (emulated network on a loaded machine: 1.0; hardware default 0.15)"}
+  # Supervision. max_missed_cycles keeps the bridge's default (2): the emulated drives answer each SYNC in the
+  # relay's receive call and their answers go back in one write, so one drive is never late alone (measured: no
+  # drive missed 2 SYNCs in a row while others answered). What this shared 2-core machine cannot give is the
+  # scheduling of the emulator process within the cycle: whole SYNCs go unanswered when it is descheduled.
+  # Measured with this launch file (WECC graph, ExoSim plant, 333 Hz, 90 s, load average 8.7-10.2, 2026-12-14):
+  # 17 % of SYNCs answered late, by no drive in runs of up to 38 SYNCs (114 ms), heartbeat gaps up to 185 ms; at
+  # load 7.6 (bridge + emulator only, soak_supervision.py, 60 s): 2.5 %, runs of up to 7, gaps up to 112 ms.
+  # Hence max_stalled_cycles 100 (300 ms) and heartbeat_timeout 0.5 s here, about 2.6x the worst measured;
+  # on a quiet machine the hardware defaults (10 / 0.15) hold: max_stalled_cycles:=10 heartbeat_timeout:=0.15.
+  # Real drives answer in hardware within the cycle: keep the defaults of can_bridge.yaml on the exoskeleton.
+  - arg: {name: max_missed_cycles, default: "2", description: "SYNCs a drive may leave unanswered while others answer (the hardware default 2 holds here)"}
+  - arg: {name: max_stalled_cycles, default: "100", description: "SYNCs no drive answers before all are lost (emulated on a loaded shared machine: 100; hardware default 10)"}
+  - arg: {name: heartbeat_timeout, default: "0.5", description: "[s] heartbeat consumer time (emulated on a loaded shared machine: 0.5; hardware default 0.15)"}
   - arg: {name: controller, default: "wecc_node", description: "exo_control executable driving joint_torque_cmd"}
   - arg: {name: controller_params, default: "wecc.yaml", description: "its params file in exo_config/params"}
   - arg: {name: plant, default: "auto", description: "emulator plant: auto (ExoSim if available), simple, exo_sim"}

@@ -168,6 +168,10 @@ class BridgeStatus:
     bus_state: str
     decision: Decision
     cycles: int
+    unanswered_syncs: int = 0      # SYNCs some armed drive had not answered by the check (late or missing)
+    stalled_syncs: int = 0         # of these, SYNCs no drive had answered
+    longest_stall: int = 0         # the longest run of stalled SYNCs in a row (compare max_stalled_cycles)
+    max_heartbeat_gap: float = 0.0  # [s] longest gap between two heartbeats of a node, as read
 
 
 class _Node:
@@ -275,6 +279,11 @@ class CanBridge:
         self.t_operational = math.inf
         self.bus_errors = 0
         self.stalled_cycles = 0        # SYNCs in a row that no node answered
+        self.unanswered_syncs = 0      # statistics (status, diagnostics): checks that found an answer missing
+        self.stalled_syncs = 0         # ... and that found no drive's answer at all
+        self.longest_stall = 0         # ... the longest run of those in a row
+        self._stall_run = 0
+        self.max_heartbeat_gap = 0.0   # [s] longest time between two heartbeats of a node, as read (operational)
         self._t_sync_stamp = 0.0       # time.time() of the latest SYNC
         self._rx_stamp = 0.0           # bus timestamp of the newest frame the receive path has handled
         self.bus_state = "active"
@@ -494,6 +503,15 @@ class CanBridge:
         observed = any(d.armed and not d.lost and d.got == d.full_mask for d in self.drives)
         waiting = [d for d in self.drives if d.armed and not d.lost]
         self.stalled_cycles = 0 if observed or not waiting else self.stalled_cycles + 1
+        armed = [d for d in self.drives if d.armed]      # statistics over every armed drive, lost or not
+        if any(d.got != d.full_mask for d in armed):
+            self.unanswered_syncs += 1
+        if armed and not any(d.got == d.full_mask for d in armed):
+            self.stalled_syncs += 1
+            self._stall_run += 1
+            self.longest_stall = max(self.longest_stall, self._stall_run)
+        else:
+            self._stall_run = 0
         if self.stalled_cycles >= max(c.max_stalled_cycles, c.max_missed_cycles):   # never below the tolerance
             for d in waiting:
                 d.lost = True
@@ -727,6 +745,8 @@ class CanBridge:
             elif kind == "hb" and len(msg.data) >= 1:
                 state = msg.data[0] & 0x7F
                 n.nmt_state = state
+                if self.operational and math.isfinite(n.last_heartbeat):
+                    self.max_heartbeat_gap = max(self.max_heartbeat_gap, now - n.last_heartbeat)
                 n.last_heartbeat = now
                 n.heartbeat_stamp = msg.timestamp
                 if state == 0:
@@ -816,7 +836,9 @@ class CanBridge:
             now = self.clock()
             return BridgeStatus(now, tuple(d.report(now) for d in self.drives),
                                 self.hub.report(now) if self.hub else None, self.budget.load, self.config.rate,
-                                self.bus_errors, self.bus_state, self._decision, self.cycle)
+                                self.bus_errors, self.bus_state, self._decision, self.cycle,
+                                self.unanswered_syncs, self.stalled_syncs, self.longest_stall,
+                                self.max_heartbeat_gap)
 
     def stop(self) -> None:
         """Bring the drives down: zero torque + quick stop, disable voltage, NMT pre-operational; stop the

@@ -5,6 +5,13 @@ the relay speaks python-can's serial framing (0xAA, timestamp u32, dlc, id u32 w
 0xBB), forwards every complete frame from one client to all other clients and to an optional local python-can
 bus (the emulated drive network), and frames from that bus to all clients: a shared CAN segment on 127.0.0.1.
 
+Bus timestamps: python-can's serial class reads the framing's u32 timestamp field as milliseconds and this relay
+leaves it 0 for such clients (the receiver stamps with its own clock). A client that opens its connection with
+``TIMESTAMP_HELLO`` (``FastSocketSerialBus``, the bridge's ``serial_fast``) gets every frame stamped with the time
+it was put on the bus (the emulator's send, or the relay's receipt of another client's frame), ``time.time()`` in
+10 µs units modulo 2**32 (wraps every 11.9 h; the receiver unwraps it against its own clock, the same clock on
+127.0.0.1). So the bridge can tell an answer read late from one sent late, as on SocketCAN.
+
 With a forwarding ``SynchronousVirtualBus`` as the local bus (what the drive_emulator node uses) there is no thread
 between the socket and the emulated drives: the client's receive thread hands a SYNC to the drives, which answer in
 that same call, and their answers leave in one write to the socket right after the chunk that carried the SYNC.
@@ -28,10 +35,34 @@ CAN_EFF_FLAG = 0x80000000
 CAN_RTR_FLAG = 0x40000000
 CAN_ERR_FLAG = 0x20000000
 START, END = 0xAA, 0xBB
+#: sent first by a client that wants bus timestamps (plain ASCII: the frame parser would skip it as garbage)
+TIMESTAMP_HELLO = b"EXO-CAN-RELAY timestamps 10us\n"
+STAMP_UNITS = 1e5                       # timestamp field units per second (10 us)
+_WRAP = 1 << 32
 
 
-def encode(msg: can.Message) -> bytes:
-    """python-can serial framing of one message (timestamp field 0: receivers use their own clock)."""
+def stamp_field(t: float) -> int:
+    """``time.time()`` as the relay's timestamp field (10 µs units modulo 2**32)."""
+    return int(round(t * STAMP_UNITS)) % _WRAP
+
+
+def unwrap_stamp(field: int, now: float) -> float:
+    """The time a ``stamp_field`` stands for, the one nearest to ``now`` (same clock, within +-5.9 h)."""
+    now_units = int(round(now * STAMP_UNITS))
+    back = (now_units - field) % _WRAP
+    if back >= _WRAP // 2:                # a stamp a little ahead of our clock (rounding)
+        back -= _WRAP
+    return (now_units - back) / STAMP_UNITS
+
+
+def restamp(raw: bytes, t: float) -> bytes:
+    """An encoded frame with its timestamp field set to ``t``."""
+    return raw[:1] + struct.pack("<I", stamp_field(t)) + raw[5:]
+
+
+def encode(msg: can.Message, stamp: float | None = None) -> bytes:
+    """python-can serial framing of one message; timestamp field 0 (receivers use their own clock) unless
+    ``stamp`` is given (``stamp_field``: only for clients that asked with TIMESTAMP_HELLO)."""
     arb = msg.arbitration_id & (0x1FFFFFFF if msg.is_extended_id else 0x7FF)
     if msg.is_extended_id:
         arb |= CAN_EFF_FLAG
@@ -40,7 +71,8 @@ def encode(msg: can.Message) -> bytes:
     if msg.is_remote_frame:
         arb |= CAN_RTR_FLAG
     data = bytes(msg.data)
-    return bytes([START]) + b"\x00\x00\x00\x00" + bytes([len(data)]) + struct.pack("<I", arb) + data + bytes([END])
+    ts = struct.pack("<I", stamp_field(stamp)) if stamp else b"\x00\x00\x00\x00"
+    return bytes([START]) + ts + bytes([len(data)]) + struct.pack("<I", arb) + data + bytes([END])
 
 
 class FrameParser:
@@ -108,6 +140,7 @@ class SerialFrameRelay:
         self._srv.listen(8)
         self.port = self._srv.getsockname()[1]
         self._clients: list[socket.socket] = []
+        self._stamped: set[socket.socket] = set()   # clients that asked for bus timestamps
         self._lock = threading.Lock()
         self._tx_lock = threading.Lock()     # one writer at a time per socket: frames are never interleaved
         self._stop = threading.Event()
@@ -132,11 +165,12 @@ class SerialFrameRelay:
     def _on_bus_frame(self, msg: can.Message) -> None:
         """A frame of the local bus, in its sender's call: collected when the sender is a client thread handing
         a chunk to the bus (the drives' answers leave together after the chunk), else written at once."""
+        plain, stamped = encode(msg), encode(msg, msg.timestamp or time.time())
         batch = getattr(self._local, "batch", None)
         if batch is not None:
-            batch.append(encode(msg))
+            batch.append((plain, stamped))
         else:
-            self._broadcast(encode(msg), None)
+            self._broadcast(plain, stamped, None)
 
     def _spawn(self, fn, name, *args) -> None:
         t = threading.Thread(target=fn, args=args, name=name, daemon=True)
@@ -157,15 +191,16 @@ class SerialFrameRelay:
                 self._clients.append(conn)
             self._spawn(self._from_client, "relay-client", conn)
 
-    def _broadcast(self, raw: bytes, source: socket.socket | None, count: int = 1) -> None:
+    def _broadcast(self, plain: bytes, stamped: bytes, source: socket.socket | None, count: int = 1) -> None:
+        """Write frames (encoded without and with bus timestamps) to every client but ``source``."""
         self.frames += count
         with self._lock:
-            clients = [c for c in self._clients if c is not source]
+            clients = [(c, c in self._stamped) for c in self._clients if c is not source]
         failed = []
         with self._tx_lock:
-            for c in clients:
+            for c, wants_stamps in clients:
                 try:
-                    c.sendall(raw)
+                    c.sendall(stamped if wants_stamps else plain)
                 except OSError:
                     failed.append(c)
         for c in failed:
@@ -175,6 +210,7 @@ class SerialFrameRelay:
         with self._lock:
             if conn in self._clients:
                 self._clients.remove(conn)
+            self._stamped.discard(conn)
         try:
             conn.close()
         except OSError:
@@ -183,6 +219,7 @@ class SerialFrameRelay:
     def _from_client(self, conn: socket.socket) -> None:
         parser = FrameParser()
         conn.settimeout(0.2)
+        head: bytes | None = b""          # the connection's first bytes, until we know whether it sent the hello
         while not self._stop.is_set():
             try:
                 chunk = conn.recv(4096)
@@ -192,10 +229,22 @@ class SerialFrameRelay:
                 break
             if not chunk:
                 break
+            t_rx = time.time()
+            if head is not None:
+                head += chunk
+                if TIMESTAMP_HELLO.startswith(head):
+                    continue                                  # (part of) the hello: wait for the rest
+                if head.startswith(TIMESTAMP_HELLO):
+                    with self._lock:
+                        self._stamped.add(conn)
+                    chunk = head[len(TIMESTAMP_HELLO):]
+                else:
+                    chunk = head
+                head = None
             self._local.batch = [] if self.direct else None
             try:
                 for raw in parser.feed(chunk):
-                    self._broadcast(raw, conn)
+                    self._broadcast(raw, restamp(raw, t_rx), conn)
                     if self.bus is not None:
                         try:
                             self.bus.send(FrameParser.decode(raw))
@@ -204,7 +253,7 @@ class SerialFrameRelay:
             finally:
                 batch, self._local.batch = self._local.batch, None
             if batch:
-                self._broadcast(b"".join(batch), None, len(batch))
+                self._broadcast(b"".join(p for p, _ in batch), b"".join(q for _, q in batch), None, len(batch))
             if self.after_chunk is not None:
                 try:
                     self.after_chunk()
@@ -220,7 +269,7 @@ class SerialFrameRelay:
             except can.CanError:
                 break
             if msg is not None:
-                self._broadcast(encode(msg), None)
+                self._broadcast(encode(msg), encode(msg, msg.timestamp or time.time()), None)
 
     @property
     def clients(self) -> int:
@@ -260,6 +309,10 @@ class FastSocketSerialBus(can.BusABC):
         except OSError as exc:
             raise can.CanInitializationError(f"cannot connect to the CAN relay at {channel}: {exc}") from exc
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        try:
+            self._sock.sendall(TIMESTAMP_HELLO)            # ask the relay for bus timestamps
+        except OSError as exc:
+            raise can.CanInitializationError(f"cannot talk to the CAN relay at {channel}: {exc}") from exc
         self._parser = FrameParser()
         self._pending: list[bytes] = []
         self._tx = threading.Lock()
@@ -287,7 +340,12 @@ class FastSocketSerialBus(can.BusABC):
             self._pending = self._parser.feed(chunk)
             if not self._pending:
                 return None, False
-        return FrameParser.decode(self._pending.pop(0)), False
+        raw = self._pending.pop(0)
+        msg = FrameParser.decode(raw)
+        field = struct.unpack_from("<I", raw, 1)[0]
+        if field:                                     # the relay's bus timestamp (we sent TIMESTAMP_HELLO)
+            msg.timestamp = unwrap_stamp(field, time.time())
+        return msg, False
 
     def shutdown(self) -> None:
         super().shutdown()

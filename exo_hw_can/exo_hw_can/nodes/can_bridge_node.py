@@ -276,7 +276,11 @@ class CanBridgeNode(Node):
             DiagnosticStatus.WARN if st.bus_state == "warning" else DiagnosticStatus.ERROR)
         bus.message = f"{st.bus_state}, load {100 * st.bus_load:.1f} %, {st.bus_errors} errors"
         bus.values = [KeyValue(key="cycles", value=str(st.cycles)),
-                      KeyValue(key="cycle_rate", value=f"{st.cycle_rate:.1f}")]
+                      KeyValue(key="cycle_rate", value=f"{st.cycle_rate:.1f}"),
+                      KeyValue(key="unanswered_syncs", value=str(st.unanswered_syncs)),
+                      KeyValue(key="stalled_syncs", value=str(st.stalled_syncs)),
+                      KeyValue(key="longest_stall", value=str(st.longest_stall)),
+                      KeyValue(key="max_heartbeat_gap", value=f"{st.max_heartbeat_gap:.4f}")]
         arr.status.append(bus)
         safety = DiagnosticStatus()
         safety.name = "can_bridge: safety"
@@ -291,6 +295,12 @@ class CanBridgeNode(Node):
     def close(self) -> None:
         """Bring the drives down (zero torque, quick stop, disable, pre-operational) and release the bus."""
         if self.bridge is not None:
+            st = self.bridge.status()
+            self.get_logger().info(
+                f"can_bridge summary: {st.cycles} SYNCs, {st.unanswered_syncs} not answered by every drive within "
+                f"their cycle ({100 * st.unanswered_syncs / max(st.cycles, 1):.2f} %), {st.stalled_syncs} by no "
+                f"drive (longest run {st.longest_stall}), longest heartbeat gap {1e3 * st.max_heartbeat_gap:.0f} "
+                f"ms; latched: {'; '.join(st.decision.reasons) or 'nothing'}")
             self.bridge.stop()
         if self.bus is not None:
             self.bus.shutdown()
