@@ -102,7 +102,9 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
     controller.reset()
     stim_fn = getattr(controller, "stim", None)
     command = np.zeros((n, 4))      # copied per tick: a controller may hand back the same buffer every time
-    samples: list[SensorSample] = []   # fresh per tick (the plant's), stacked into columns at the end
+    # per tick the sample's fields and the truth record as tuples (the plant's fresh arrays; tuples of arrays and
+    # numbers leave the garbage collector's care), stacked into columns once at the end
+    samples: list[tuple] = []
     records: list[tuple] = []
     wall0 = time.monotonic()
     last = wall0
@@ -113,7 +115,8 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
             raise TypeError("controller.stim must return a StimInput or None")
         sample = sim.step(cmd, stim)
         command[k] = cmd
-        samples.append(sample)
+        samples.append((sample.t, sample.q, sample.qd, sample.tau_joint, sample.pitch, sample.pitch_rate,
+                        sample.grf_left, sample.grf_right))
         records.append(sim.truth_record())
         if progress and (k & 255) == 0:
             now = time.monotonic()
@@ -123,17 +126,12 @@ def run_trial(sim: ExoSim, controller, duration: float, progress: bool = True, r
                       f"{sample.t / (now - wall0):.1f}x real time", file=sys.stderr, flush=True)
         if stop_on_fall and sim.fallen:
             break
-    wall = time.monotonic() - wall0
     done = len(samples)
-    truth = dict(zip(_TRUTH_FIELDS, (np.asarray(col) for col in zip(*records)))) if records else \
-        {k: np.asarray([]) for k in _TRUTH_FIELDS}
-
-    def column(name: str, width: int = 0) -> np.ndarray:
-        values = [getattr(s, name) for s in samples]
-        return np.asarray(values, dtype=float) if values else np.zeros((0, width) if width else 0)
-
-    log = TrialLog(column("t"), column("q", 4), column("qd", 4), column("tau_joint", 4), column("pitch"),
-                   column("pitch_rate"), column("grf_left", 2), column("grf_right", 2), command[:done], truth,
+    truth = {k: np.asarray([r[j] for r in records]) for j, k in enumerate(_TRUTH_FIELDS)}
+    columns = [np.asarray([s[j] for s in samples], dtype=float).reshape(done, *([width] if width else []))
+               for j, width in enumerate((0, 4, 4, 4, 0, 0, 2, 2))] + [command[:done]]
+    wall = time.monotonic() - wall0     # the whole trial, the log's assembly included
+    log = TrialLog(*columns, truth,
                    {"controller": getattr(controller, "name", type(controller).__name__), "duration": duration,
                     "dt": sim.dt, "seed": sim.seed, "wall_time": wall, "fallen": bool(sim.fallen),
                     "heel_strikes": list(sim.heel_strikes), "muscle": sim.muscle_status})

@@ -521,7 +521,7 @@ class ExoSim:
                 elif self.contact_prev[i] and not contact[i]:
                     events |= _TO[i]
             self.contact_prev = contact
-        _, y0, theta0 = self.q[:3].tolist()
+        _, y0, theta0 = self.q.tolist()[:3]
         if y0 < self._fall_y or abs(theta0) > self._fall_pitch:
             self.fallen = True
         tau_link = acc_link * self._inv4
