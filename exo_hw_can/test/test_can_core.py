@@ -180,6 +180,9 @@ def test_watchdog_zero_torque_then_latched_quick_stop():
     assert d.torque[0] == 0.0 and d.enable and any("stale command left_hip" in r for r in d.reasons)
     d = s.decide(np.zeros(4), now=0.2)
     assert not d.enable and s.safe and "watchdog" in d.reasons[0]
+    for t in (0.25, 0.3, 0.5):                             # latched once, not once per cycle it stays stale
+        s.decide(np.zeros(4), now=t)
+    assert s.latched == ("command watchdog: left_hip stale for 0.200 s -> quick stop",)
     s.command(["left_hip"], [10.0], now=0.21)               # fresh commands do not clear a latch
     assert not s.decide(np.zeros(4), now=0.22).enable
     assert s.reset()[0]

@@ -148,7 +148,9 @@ class LastHopSafety:
         age = now - self._stamp
         stale = self._commanded & (age > self.config.command_timeout)
         for i in np.flatnonzero(self._commanded & (age > self.config.command_timeout + self.config.quick_stop_delay)):
-            self.latch(f"command watchdog: {self.names[i]} stale for {age[i]:.3f} s -> quick stop")
+            head = f"command watchdog: {self.names[i]} stale"       # latched once per joint, with its first age
+            if not any(r.startswith(head + " ") for r in self._latched):
+                self.latch(f"{head} for {age[i]:.3f} s -> quick stop")
         if self._latched:
             return Decision(np.zeros(n), False, Level.SAFE_STATE, self.latched, False)
         reasons = list(self._input_errors)
