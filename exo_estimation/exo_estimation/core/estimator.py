@@ -106,7 +106,9 @@ def double_stance_estimate(model: ExoModel, q5, v5, tau_joint, alpha: float, gam
     dm = m_ls - m_rs
     # 2x2 normal equations N S = J dm, solved explicitly (N = J J' is SPD: the legs are never parallel here);
     # N and J dm from one Gram matrix of [J; dm] (the same dot products, one call)
-    A = np.vstack((J, dm))
+    A = np.empty((3, 5))
+    A[:2] = J
+    A[2] = dm
     (n00, n01, r0), (_, n11, r1) = np.dot(A, A.T).tolist()[:2]
     det = n00 * n11 - n01 * n01
     if not det > 1e-12 * max(n00 * n11, 1e-300):
