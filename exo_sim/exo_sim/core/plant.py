@@ -506,7 +506,7 @@ class ExoSim:
         self.ticks += 1
         self.t = self.ticks * self.dt
         grf = acc_grf * self._grf_scale
-        if not math.isfinite(float(self.q.dot(self.q) + self.v.dot(self.v))):
+        if not math.isfinite(float(self.q.dot(self.q)) + float(self.v.dot(self.v))):
             # numerical failure: freeze at the last finite state and flag the trial as failed
             self.q, self.v = q_prev, v_prev
             self.fallen = True
@@ -668,7 +668,7 @@ class ExoSim:
         cat, jac, lwa, kkt, aba = pin.computeAllTerms, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, \
             pin.forwardDynamics, pin.aba
         grf = [0.0, 0.0, 0.0, 0.0]                     # impulse sums [lx, ly, rx, ry] of the KKT steps
-        th_sum = np.zeros(7)
+        th_sum = None
         pk_sum = np.zeros(7) if self.passive else None
         v0 = q_sum = v_sum = None
         q, v = self.q, self.v
@@ -690,7 +690,7 @@ class ExoSim:
                 pk_sum += pk
             if friction:
                 f -= c0 * th
-                th_sum += th
+                th_sum = th if th_sum is None else th_sum + th
             # --- contact: the KKT step while every active contact sticks --------------------------------------
             a = None
             if not (slip[0] or slip[1]):
@@ -755,7 +755,7 @@ class ExoSim:
         if pk_sum is not None:
             hum_sum += pk_sum
         acc_h += hum_sum[2:]
-        tau_f_sum = (c0 * th_sum + c17 * v_sum)[3:]
+        tau_f_sum = (c17 * v_sum if th_sum is None else c0 * th_sum + c17 * v_sum)[3:]
         link_acc = n4 * tau_m - tau_f_sum - G_h * (v[3:] - v0[3:])
         fb_sum = (acc_h - n5 * ff) * self.learn_mask
         return fb_sum, tau_f_sum, link_acc
