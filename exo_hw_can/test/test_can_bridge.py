@@ -364,7 +364,8 @@ def test_estop_is_latched_until_reset(rig):
     time.sleep(0.05)
     assert not lb.emulator.history[-1].applied.any()      # release is not a reset
     assert lb.bridge.status().decision.level == 3
-    assert lb.bridge.reset()[0] and lb.bridge.wait_enabled(2.0)
+    assert lb.bridge.reset()[0]
+    assert lb.bridge.wait_enabled(2.0), (lb.bridge.safety.latched, lb.bridge.status())
     assert wait_for(lambda: np.allclose(lb.emulator.history[-1].applied, CMD, atol=0.05))
 
 

@@ -10,7 +10,10 @@ Joint motion comes from a Plant (plant.py) stepped once per SYNC with the torque
 On a ``SynchronousVirtualBus`` (syncbus.py, what build_loopback and the drive_emulator node use) every frame is
 handled in the sender's call: a SYNC is answered with the TPDOs before the SYNC producer's ``send`` returns, as real
 drives answer within the cycle, whatever the scheduler and the GIL do. On any other python-can bus the frames are
-read by canopen's Notifier thread as usual. Heartbeats come from canopen's producer (a timer thread per node).
+read by canopen's Notifier thread as usual. Heartbeats: canopen's NMT slave starts and stops them (boot-up,
+0x1017 writes, state changes), but the periodic sending is the emulator's (HeartbeatProducer): due heartbeats go
+out in the SYNC handler right after the TPDOs, so while SYNCs flow their spacing on the bus is the period within
+one SYNC period whatever the scheduler does; one thread sends them when no SYNC comes (pre-operational).
 """
 
 from __future__ import annotations
@@ -248,6 +251,8 @@ class DriveNetworkEmulator:
         self.dt = 1.0 / rate
         self.clock = clock
         self.network = canopen.Network(bus)
+        self.heartbeats = HeartbeatProducer(bus)
+        self.network.send_periodic = self.heartbeats.send_periodic     # canopen's NMT slaves start/stop them
         self.drives = [EmulatedDrive(j, nid, drive_eds, u) for j, nid, u in drives]
         self.hub = EmulatedHub(hub_node_id, hub_eds, hub_scales) if hub_node_id else None
         self.nodes: list[_EmulatedNode] = self.drives + ([self.hub] if self.hub else [])
@@ -274,6 +279,7 @@ class DriveNetworkEmulator:
     def start(self) -> "DriveNetworkEmulator":
         if self._worker is not None:
             self._worker.start()
+        self.heartbeats.start()
         if self.synchronous:
             for listener in self.network.listeners:     # canopen's (SDO server, NMT) first, then the PDO glue
                 self.bus.add_listener(listener)
@@ -302,6 +308,7 @@ class DriveNetworkEmulator:
             self._worker.stop()
         for n in self.nodes:
             n.node.nmt.stop_heartbeat()
+        self.heartbeats.stop()
         if self.synchronous:
             self.bus.remove_handlers()
         if self.network.notifier is not None:
@@ -366,6 +373,7 @@ class DriveNetworkEmulator:
                     frames += n.tpdo_frames()
         for f in frames:
             self.bus.send(f)
+        self.heartbeats.send_due()
         if self._worker is not None:
             self._worker.request(tau, dt)
         elif self.deferred_plant:
@@ -445,6 +453,82 @@ class DriveNetworkEmulator:
             if rec.t >= after and all(rec.applied[i] == 0.0 for i in idx):
                 return rec
         return None
+
+
+class _HeartbeatTask:
+    """One node's periodic heartbeat, in the shape canopen's NMT slave expects of ``send_periodic``."""
+
+    def __init__(self, producer: "HeartbeatProducer", can_id: int, data, period: float) -> None:
+        self.producer, self.can_id, self.period = producer, can_id, period
+        self.data = bytes(data)
+        self.due = time.monotonic()          # the first heartbeat at once, as python-can's cyclic task does
+
+    def update(self, data) -> None:
+        self.data = bytes(data)
+
+    def stop(self) -> None:
+        self.producer.remove(self)
+
+
+class HeartbeatProducer:
+    """The emulated nodes' heartbeat producer: ``send_due()`` sends every heartbeat whose time has come (called in
+    the SYNC handler and by a thread that sleeps until the next one is due). A heartbeat late by more than a
+    period is rescheduled from now, not sent in a burst."""
+
+    def __init__(self, bus: can.BusABC) -> None:
+        self.bus = bus
+        self.tasks: list[_HeartbeatTask] = []
+        self.cv = threading.Condition()
+        self.sent = 0
+        self._stop = False
+        self.thread = threading.Thread(target=self._run, name="emu-heartbeat", daemon=True)
+
+    def send_periodic(self, can_id: int, data, period: float, remote: bool = False) -> _HeartbeatTask:
+        """canopen ``Network.send_periodic`` for the emulated nodes (heartbeats only)."""
+        task = _HeartbeatTask(self, can_id, data, period)
+        with self.cv:
+            self.tasks.append(task)
+            self.cv.notify()
+        return task
+
+    def remove(self, task: _HeartbeatTask) -> None:
+        with self.cv:
+            if task in self.tasks:
+                self.tasks.remove(task)
+
+    def send_due(self) -> None:
+        with self.cv:
+            now = time.monotonic()
+            for t in self.tasks:
+                if now >= t.due:
+                    try:
+                        self.bus.send(can.Message(arbitration_id=t.can_id, data=t.data, is_extended_id=False))
+                        self.sent += 1
+                    except can.CanError:
+                        pass
+                    t.due = t.due + t.period if now < t.due + t.period else now + t.period
+
+    def _run(self) -> None:
+        while True:
+            with self.cv:
+                if self._stop:
+                    return
+                wait = min((t.due for t in self.tasks), default=time.monotonic() + 0.5) - time.monotonic()
+                if wait > 0:
+                    self.cv.wait(min(wait, 0.5))
+                    continue
+            self.send_due()
+
+    def start(self) -> None:
+        self.thread.start()
+
+    def stop(self) -> None:
+        with self.cv:
+            self._stop = True
+            self.tasks.clear()
+            self.cv.notify()
+        if self.thread.is_alive():
+            self.thread.join(timeout=2.0)
 
 
 class _PlantWorker:
