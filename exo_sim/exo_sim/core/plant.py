@@ -655,7 +655,9 @@ class ExoSim:
         armature, so the friction slope is set first), nle, the joint Jacobians and placements; getFrameJacobian
         then writes each ankle's placement into data.oMf (read through the views ``_ankle_p``) and the KKT solve
         reuses M̃ and nle. Scalars are plain Python floats here (numpy scalar indexing costs more than the
-        arithmetic). Returns the tick sums of (human feedback torque, friction, link torque)."""
+        arithmetic), and the 7-vector arithmetic of the substeps calls the ufuncs directly (``mul(a, b)`` is
+        ``a * b`` without the operator dispatch, about a quarter cheaper on 7 entries; the expression is in the
+        comment). Returns the tick sums of (human feedback torque, friction, link torque)."""
         (model, data, h, n, Kh7, Bh7, hKh7, D7, c0, c17, hc0, armc, inv_vs, friction, fl, fr, pl, pr, cg, inv_h,
          compliance, mu, h7, n7, tri7, n4, n5, G_h) = self._fast_consts
         hum0 = Kh7 * self._qr + Bh7 * self._vr         # human PD at the tick start, + feedforward
@@ -672,25 +674,26 @@ class ExoSim:
         pk_sum = np.zeros(7) if self.passive else None
         v0 = q_sum = v_sum = None
         q, v = self.q, self.v
+        mul, add, sub, tanh = np.multiply, np.add, np.subtract, np.tanh
         for k in range(n):
             if friction:
-                th = np.tanh(v * inv_vs)
-                model.armature = armc - hc0 * (th * th)   # implicit friction slope h c0 (1 - tanh²) / v_s
+                th = tanh(mul(v, inv_vs))                       # tanh(v / v_s), smoothed sign of (11)
+                model.armature = sub(armc, mul(hc0, mul(th, th)))   # implicit friction slope h c0 (1 − th²) / v_s
             cat(model, data, q, v)
             Jl[:] = jac(model, data, fl, lwa)[:2]
             Jr[:] = jac(model, data, fr, lwa)[:2]
             # f = human PD + ff − friction − h K v (implicit part) + motor, as generalized forces (7)
             if k:
-                Fk += hF1
-            f = Fk - Kh7 * q - D7 * v
+                add(Fk, hF1, Fk)                                # Fk += hF1
+            f = sub(sub(Fk, mul(Kh7, q)), mul(D7, v))           # f = Fk − K q − D v
             if pk_sum is not None:
                 pk = np.zeros(7)
                 self._passive_knees(q, v, muscle, pk[2:])
                 f += pk
                 pk_sum += pk
             if friction:
-                f -= c0 * th
-                th_sum = th if th_sum is None else th_sum + th
+                sub(f, mul(c0, th), f)                          # f −= c0 th
+                th_sum = th if th_sum is None else add(th_sum, th)
             # --- contact: the KKT step while every active contact sticks --------------------------------------
             a = None
             if not (slip[0] or slip[1]):
@@ -739,14 +742,14 @@ class ExoSim:
                 v_free = v + h7 * aba(model, data, q, v, f)
                 a = (self._contacts(q, v_free, pin.computeMinverse(model, data, q), acc_grf) - v) * inv_h
             if k:
-                q_sum += q
-                v_sum += v
+                add(q_sum, q, q_sum)                            # q_sum += q
+                add(v_sum, v, v_sum)
             else:
                 v0 = v
                 q_sum = q.copy()
                 v_sum = v.copy()
-            v = v + h7 * a
-            q = q + h7 * v
+            v = add(v, mul(h7, a))                              # v⁺ = v + h a
+            q = add(q, mul(h7, v))                              # q⁺ = q + h v⁺
         self.q, self.v = q, v
         self._Jall[:] = J4          # the last substep's ankle Jacobians (``_loading_response`` reads them)
         acc_grf += np.array(grf).reshape(2, 2)
