@@ -13,8 +13,9 @@ Noise floor: after every tick the same loop times a fixed piece of work that doe
 Python arithmetic calibrated at start to about the median tick). Its median is the work; its p99 and max above the
 median are what the machine (preemption by other processes, caches, frequency) adds in this run, so a tick p99 far
 above the tick median but matched by the floor's p99 is the machine, not the code. The figures are printed with the
-load average and the number of garbage collections that ran during the timed ticks (gc.freeze() after the set-up,
-as a long-running node would do).
+load average, the CPU time of the ticks (thread_time: what the code costs, preemption excluded; slower caches and a
+busy sibling hyperthread still count) and the number of garbage collections that ran during the timed ticks
+(gc.freeze() after the set-up, as a long-running node would do).
 """
 
 from __future__ import annotations
@@ -82,12 +83,13 @@ def _timed(f, *a) -> float:
 def run(controller: str, mode: str, data: list, model: ExoModel, floor_target: float) -> dict:
     pipe = ControlPipeline(controller, model, mode=mode)
     gsm, est, ren, ctrl = pipe.gait_machine, pipe.estimator, pipe.renderer, pipe.controller
-    clock = time.perf_counter
+    clock, cpu = time.perf_counter, time.thread_time
 
     def chain(record: list | None) -> None:
         gait_prev = None
         prev = (None, None)
         for s in data:
+            c0 = cpu()
             t0 = clock()
             gait = gsm.update(s.t, s.grf_left, s.grf_right)
             e = est.update(s, gait_prev)
@@ -97,12 +99,13 @@ def run(controller: str, mode: str, data: list, model: ExoModel, floor_target: f
             t2 = clock()
             cmd = ctrl.update(s, gait_prev, tau_int, prev[1])
             t3 = clock()
+            c3 = cpu()
             gait_prev, prev = gait, (e, d)
             if record is not None:
                 t4 = clock()
                 fixed_work(floor_rounds)
                 t5 = clock()
-                record.append((t1 - t0, t3 - t2, t3 - t0, t5 - t4, cmd.qp_iterations, cmd.solve_time))
+                record.append((t1 - t0, t3 - t2, t3 - t0, t5 - t4, cmd.qp_iterations, cmd.solve_time, c3 - c0))
 
     floor_rounds = 1
     chain(None)                      # warm-up (imports, caches), then the timed run from a fresh state
@@ -126,7 +129,7 @@ def run(controller: str, mode: str, data: list, model: ExoModel, floor_target: f
         gc.unfreeze()
     a = np.array(rec)
     return {"est": a[:, 0], "ctrl": a[:, 1], "total": a[:, 2], "floor": a[:, 3], "iters": a[:, 4],
-            "solve": a[:, 5], "gc": collections[0], "counters": getattr(ctrl, "counters", None)}
+            "solve": a[:, 5], "cpu": a[:, 6], "gc": collections[0], "counters": getattr(ctrl, "counters", None)}
 
 
 def main() -> int:
@@ -158,17 +161,19 @@ def main() -> int:
             c = r["counters"]
             print(f"    statuses: ok {c.ok}, slack fallback {c.slack}, hold fallback {c.hold}, invalid {c.invalid}")
         print(f"  total (gait + estimator + renderer + controller) {stats(r['total'])}")
+        print(f"  total, CPU time of this thread {stats(r['cpu'])}   (preemption excluded)")
         print(f"  noise floor (fixed work)       {stats(r['floor'])}")
         p99 = np.percentile(r["total"], 99) * 1e6
         summary.append((controller, mode, np.median(r["total"]) * 1e6, p99, np.max(r["total"]) * 1e6,
+                        np.median(r["cpu"]) * 1e6, np.percentile(r["cpu"], 99) * 1e6,
                         np.median(r["floor"]) * 1e6, np.percentile(r["floor"], 99) * 1e6))
     load1 = os.getloadavg()
     print(f"\nsummary (µs per tick; load average {load0[0]:.2f} at start, {load1[0]:.2f} at end)")
-    print("| controller | mode | median | p99 | max | floor median | floor p99 | goal p99 < 200 µs |")
-    print("|---|---|---|---|---|---|---|---|")
-    for controller, mode, med, p99, mx, fmed, fp99 in summary:
-        print(f"| {controller} | {mode} | {med:.0f} | {p99:.0f} | {mx:.0f} | {fmed:.0f} | {fp99:.0f} | "
-              f"{'met' if p99 < 200 else 'NOT met'} |")
+    print("| controller | mode | median | p99 | max | CPU median | CPU p99 | floor median | floor p99 | p99 < 200 µs |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for controller, mode, med, p99, mx, cmed, cp99, fmed, fp99 in summary:
+        print(f"| {controller} | {mode} | {med:.0f} | {p99:.0f} | {mx:.0f} | {cmed:.0f} | {cp99:.0f} | {fmed:.0f} | "
+              f"{fp99:.0f} | {'met' if p99 < 200 else 'NOT met'} |")
     return 0
 
 

@@ -165,9 +165,14 @@ class InteractionTorqueEstimator:
             shapes_ok = np.shape(q) == np.shape(qd) == np.shape(tau) == (4,)
         if not shapes_ok:
             return f"q, qd, tau_joint must have 4 entries (got {np.shape(q)}, {np.shape(qd)}, {np.shape(tau)})"
-        # one dot product: finite iff every entry is (NaN and inf propagate); the exact check only on suspicion
-        v = np.concatenate((q, qd, tau, sample.grf_left, sample.grf_right))
-        if not math.isfinite(float(v @ v) + sample.pitch + sample.pitch_rate) and not sample.is_finite():
+        # one sum: finite iff every entry is (NaN and inf propagate); the exact check only on suspicion
+        try:
+            total = (sum(q.tolist()) + sum(qd.tolist()) + sum(tau.tolist()) + sum(sample.grf_left.tolist())
+                     + sum(sample.grf_right.tolist()))
+        except (AttributeError, TypeError):   # not 1-D arrays: the general form
+            v = np.concatenate((q, qd, tau, sample.grf_left, sample.grf_right))
+            total = float(v @ v)
+        if not math.isfinite(total + sample.pitch + sample.pitch_rate) and not sample.is_finite():
             return "non-finite sensor value"
         return ""
 
