@@ -660,11 +660,12 @@ class ExoSim:
         comment). Returns the tick sums of (human feedback torque, friction, link torque)."""
         (model, data, h, n, Kh7, Bh7, hKh7, D7, c0, c17, hc0, armc, inv_vs, friction, fl, fr, pl, pr, cg, inv_h,
          compliance, mu, h7, n7, tri7, n4, n5, G_h) = self._fast_consts
-        hum0 = Kh7 * self._qr + Bh7 * self._vr         # human PD at the tick start, + feedforward
+        mul, add, sub, tanh = np.multiply, np.add, np.subtract, np.tanh
+        hum0 = add(mul(Kh7, self._qr), mul(Bh7, self._vr))   # human PD at the tick start (K q_r + B v_r), + ff
         hum0[2:] += ff
         Fk = hum0.copy()
         Fk[3:] += tau_m
-        hF1 = hKh7 * self._vr                          # reference advance per substep
+        hF1 = mul(hKh7, self._vr)                      # reference advance per substep h K v_r
         active, slip, anchor = self.active, self.slip, self.anchor
         J4, Jl, Jr = self._J4, self._J4l, self._J4r   # ankle Jacobian rows [x, y] left, right (views of J4)
         cat, jac, lwa, kkt, aba = pin.computeAllTerms, pin.getFrameJacobian, pin.LOCAL_WORLD_ALIGNED, \
@@ -674,7 +675,6 @@ class ExoSim:
         pk_sum = np.zeros(7) if self.passive else None
         v0 = q_sum = v_sum = None
         q, v = self.q, self.v
-        mul, add, sub, tanh = np.multiply, np.add, np.subtract, np.tanh
         for k in range(n):
             if friction:
                 th = tanh(mul(v, inv_vs))                       # tanh(v / v_s), smoothed sign of (11)
@@ -754,13 +754,14 @@ class ExoSim:
         self._Jall[:] = J4          # the last substep's ankle Jacobians (``_loading_response`` reads them)
         acc_grf += np.array(grf).reshape(2, 2)
         # tick sums from the substep sums: the human torque, friction (11), and the gauge τ_m − τ_f − G q̈
-        hum_sum = n7 * hum0 + tri7 * hF1 - Kh7 * q_sum - Bh7 * v_sum     # tri7 = n (n − 1) / 2
+        # n hum0 + n (n − 1) / 2 hF1 − K Σq − B Σv
+        hum_sum = sub(sub(add(mul(n7, hum0), mul(tri7, hF1)), mul(Kh7, q_sum)), mul(Bh7, v_sum))
         if pk_sum is not None:
             hum_sum += pk_sum
         acc_h += hum_sum[2:]
-        tau_f_sum = (c17 * v_sum if th_sum is None else c0 * th_sum + c17 * v_sum)[3:]
-        link_acc = n4 * tau_m - tau_f_sum - G_h * (v[3:] - v0[3:])
-        fb_sum = (acc_h - n5 * ff) * self.learn_mask
+        tau_f_sum = (mul(c17, v_sum) if th_sum is None else add(mul(c0, th_sum), mul(c17, v_sum)))[3:]
+        link_acc = sub(sub(mul(n4, tau_m), tau_f_sum), mul(G_h, sub(v[3:], v0[3:])))   # n τ_m − Σ τ_f − G Δv / h
+        fb_sum = mul(sub(acc_h, mul(n5, ff)), self.learn_mask)                   # (Σ τ_h − n τ_ff) mask
         return fb_sum, tau_f_sum, link_acc
 
     def _substep(self, tau_m: np.ndarray, muscle: np.ndarray, ff: np.ndarray, tk: float, acc_grf: np.ndarray):
