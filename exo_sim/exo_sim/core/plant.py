@@ -502,10 +502,10 @@ class ExoSim:
                 acc_link += tau_link
                 acc_fb += fb
         if self.learn_rate > 0.0:
-            self._learn(acc_fb / self._n5 * self.learn_mask)
+            self._learn(np.multiply(np.divide(acc_fb, self._n5), self.learn_mask))   # mean feedback, masked
         self.ticks += 1
         self.t = self.ticks * self.dt
-        grf = acc_grf * self._grf_scale
+        grf = np.multiply(acc_grf, self._grf_scale)          # tick averages of λ / h
         if not math.isfinite(float(self.q.dot(self.q)) + float(self.v.dot(self.v))):
             # numerical failure: freeze at the last finite state and flag the trial as failed
             self.q, self.v = q_prev, v_prev
@@ -524,10 +524,11 @@ class ExoSim:
         _, y0, theta0 = self.q.tolist()[:3]
         if y0 < self._fall_y or abs(theta0) > self._fall_pitch:
             self.fallen = True
-        tau_link = acc_link * self._inv4
-        tau_h = acc_h * self._inv5
-        tau_int = tau_h if acc_int is acc_h else acc_int * self._inv5   # the same for the torque source (spec §9.2)
-        self._make_truth(tau_int, tau_h, tau_m, acc_f * self._inv4, muscle, grf[0], grf[1], tau_link, events)
+        mul, inv4, inv5 = np.multiply, self._inv4, self._inv5    # tick averages: sums / n
+        tau_link = mul(acc_link, inv4)
+        tau_h = mul(acc_h, inv5)
+        tau_int = tau_h if acc_int is acc_h else mul(acc_int, inv5)   # the same for the torque source (spec §9.2)
+        self._make_truth(tau_int, tau_h, tau_m, mul(acc_f, inv4), muscle, grf[0], grf[1], tau_link, events)
         self._last_sample = self.sensors.measure(self.t, self.q, self.v, tau_link, grf[0], grf[1])
         return self._last_sample
 

@@ -59,8 +59,8 @@ class SensorModel:
 
     def _quantize(self, x: np.ndarray, which: int) -> np.ndarray:
         res, inv, all_pos = self._quant[which]
-        if all_pos:
-            return np.rint(x * inv) * res    # rint: the ufunc behind np.round, without its wrapper
+        if all_pos:     # rint(x / res) res; rint: the ufunc behind np.round, without its wrapper
+            return np.multiply(np.rint(np.multiply(x, inv)), res)
         return quantize(x, res)
 
     def measure(self, t: float, q7: np.ndarray, v7: np.ndarray, tau_link: np.ndarray, grf_l: np.ndarray,
@@ -70,5 +70,7 @@ class SensorModel:
         i = self._i
         self._i = i + 1
         n_gauge, n_qd, n_pitch, n_rate, n_gl, n_gr = self._cols
-        return SensorSample(t, self._quantize(q7[3:7], 1), v7[3:7] + n_qd[i], self._quantize(tau_link + n_gauge[i], 0),
-                            float(q7[2]) + n_pitch[i], float(v7[2]) + n_rate[i], grf_l + n_gl[i], grf_r + n_gr[i])
+        add = np.add     # the ufunc without the operator dispatch: x + noise
+        return SensorSample(t, self._quantize(q7[3:7], 1), add(v7[3:7], n_qd[i]),
+                            self._quantize(add(tau_link, n_gauge[i]), 0), float(q7[2]) + n_pitch[i],
+                            float(v7[2]) + n_rate[i], add(grf_l, n_gl[i]), add(grf_r, n_gr[i]))
