@@ -348,6 +348,7 @@ class DriveNetworkEmulator:
         """As a drive does at SYNC: latch the targets received before it, sample the encoders and answer with
         the TPDOs at once; then move the plant through the period with the applied torques."""
         now = self.clock()
+        stamp = time.time()              # the sampling instant: every answer to this SYNC carries it
         frames: list[can.Message] = []
         with self._lock:
             dt = self.dt if self._t_last is None else min(4 * self.dt, max(0.25 * self.dt, now - self._t_last))
@@ -372,6 +373,7 @@ class DriveNetworkEmulator:
                 if n.operational and not n.silent:
                     frames += n.tpdo_frames()
         for f in frames:
+            f.timestamp = stamp
             self.bus.send(f)
         self.heartbeats.send_due()
         if self._worker is not None:

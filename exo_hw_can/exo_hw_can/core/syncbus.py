@@ -17,6 +17,9 @@ Rules:
     order of the channel's list, so the channel is created by the first SynchronousVirtualBus on it with a list
     that keeps the synchronous connections at its end (plain queues, then forwarding connections, then the
     replying one): create it before the channel's other connections, or it refuses;
+  * a frame sent on this connection keeps a non-zero ``timestamp`` its sender set (the emulated drives stamp all
+    TPDOs of one SYNC with the instant they sampled, as a drive latches at SYNC), else it is stamped with
+    ``time.time()`` as python-can's virtual bus does;
   * deliveries to one connection are serialized (a lock), as a receive thread would serialize them;
   * a listener that raises does not reach the sender: the error is logged and counted in ``errors`` (the sender,
     e.g. the bridge, then simply sees no answer, which is what a faulty drive looks like);
@@ -28,7 +31,10 @@ Rules:
 from __future__ import annotations
 
 import logging
+import queue
 import threading
+import time
+from copy import deepcopy
 from typing import Callable
 
 import can
@@ -115,6 +121,25 @@ class SynchronousVirtualBus(virtual.VirtualBus):
                     self.errors += 1
                     logger.exception("synchronous virtual bus %r: handler failed on frame 0x%03X",
                                      self.channel_id, msg.arbitration_id)
+
+    def send(self, msg: can.Message, timeout: float | None = None) -> None:
+        """python-can's virtual send, except that a timestamp the sender set is kept (see the module rules)."""
+        self._check_if_open()
+        timestamp = msg.timestamp or time.time()
+        all_sent = True
+        for bus_queue in self.channel:
+            if bus_queue is self.queue:
+                continue
+            msg_copy = deepcopy(msg)
+            msg_copy.timestamp = timestamp
+            msg_copy.channel = self.channel_id
+            msg_copy.is_rx = True
+            try:
+                bus_queue.put(msg_copy, block=True, timeout=timeout)
+            except queue.Full:
+                all_sent = False
+        if not all_sent:
+            raise can.CanOperationError("Could not send message to one or more recipients")
 
     def _recv_internal(self, timeout: float | None):
         raise can.CanOperationError("SynchronousVirtualBus has no receive queue: frames go to its handlers")
