@@ -61,6 +61,7 @@ N_Q = 5          # stance-model coordinates [θ0, LH, LK, RH, RK]
 N_TAU = 4        # actuated joints
 SLACK_MODES = ("off", "fallback", "always")
 _INF = 1e30  # OSQP_INFTY
+_MINUS_PLUS = np.array([[-1.0], [1.0]])   # [−x; +x] rows of a bound pair
 _SOLVED = (int(osqp.SolverStatus.OSQP_SOLVED), int(osqp.SolverStatus.OSQP_SOLVED_INACCURATE))
 _INFEASIBLE = (int(osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE), int(osqp.SolverStatus.OSQP_PRIMAL_INFEASIBLE_INACCURATE))
 
@@ -191,8 +192,9 @@ class _VirtualMassQP:
                               np.arange(N_Q * (N_Q + 1)).reshape(N_Q, N_Q + 1)[:, :N_Q].ravel()):
             raise AssertionError("A pattern: the M block is not the first 5 entries of the first 5 columns")
         A = sp.csc_matrix((self._ax.copy(), np.array(rows), np.array(indptr)), shape=(m, n))
-        self.l = np.zeros(m)
-        self.u = np.zeros(m)
+        # l and u as the two rows of one array, so a pair of bounds is written in one assignment per tick
+        self._lu = np.zeros((2, m))
+        self.l, self.u = self._lu[0], self._lu[1]
         self.l[N_Q] = -_INF   # q̈₀ free
         self.u[N_Q] = _INF
         self.l[N_Q + 1:] = -1.0
@@ -208,18 +210,16 @@ class _VirtualMassQP:
         ok = all(hasattr(core, a) for a in ("update_data_vec", "update_data_mat", "solve", "info", "solution"))
         self._core = core if ok else None
 
-    def solve(self, M: np.ndarray, b_eom: np.ndarray, qdd_star: np.ndarray, qdd_lo: np.ndarray,
-              qdd_hi: np.ndarray, tau_bound: np.ndarray) -> "QPResult":
-        """Value-only update of the fixed pattern, then a warm-started solve."""
+    def solve(self, M: np.ndarray, b_eom: np.ndarray, qdd_star: np.ndarray, qdd_bounds: np.ndarray,
+              tau_bounds: np.ndarray) -> "QPResult":
+        """Value-only update of the fixed pattern, then a warm-started solve. ``qdd_bounds`` (2x4): rows lower and
+        upper (27); ``tau_bounds`` (2x4): rows −bound and +bound (25)-(26)."""
         self._ax_m[:] = M.T                                    # column-major values of the M block
-        q, lo, up = self.q, self.l, self.u
+        q, lo, up, lu = self.q, self.l, self.u, self._lu
         np.negative(qdd_star, out=q[:N_Q])
-        lo[:N_Q] = b_eom
-        up[:N_Q] = b_eom
-        lo[N_Q + 1:2 * N_Q] = qdd_lo
-        up[N_Q + 1:2 * N_Q] = qdd_hi
-        np.negative(tau_bound, out=lo[2 * N_Q:])
-        up[2 * N_Q:] = tau_bound
+        lu[:, :N_Q] = b_eom                                    # (24) equality: l = u
+        lu[:, N_Q + 1:2 * N_Q] = qdd_bounds
+        lu[:, 2 * N_Q:] = tau_bounds
         core = self._core
         if core is not None:
             # the compiled solver directly: osqp's Python wrapper adds ~60 µs per tick (derivative cache, info
@@ -268,6 +268,7 @@ class WeccController:
         self._ds_mass_bias = getattr(model, "double_stance_mass_bias", None)
         if self._ds_mass_bias is None:
             self._mass_bias = None
+        self._qd_max_pm = self.params.qd_max * _MINUS_PLUS
         self._q5 = np.zeros(N_Q)     # the tick's sensor vectors (sample_vectors fills them)
         self._v5 = np.zeros(N_Q)
         self._decay = math.exp(-p.dt / p.fallback_decay_time)
@@ -308,10 +309,13 @@ class WeccController:
 
     def velocity_bounds(self, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(27) bounds on the joint accelerations, with q̇ clamped to ±q̇_max so they never invert."""
+        b = self._velocity_bounds(np.asarray(qd, dtype=float))
+        return b[0], b[1]
+
+    def _velocity_bounds(self, qd: np.ndarray) -> np.ndarray:
+        # (27) as rows [lower, upper]: ([−q̇_max, q̇_max] − clamp(q̇)) / Δt
         p = self.params
-        v, dt = p.qd_max, p.dt
-        qd_c = [min(max(x, -v), v) for x in (qd.tolist() if type(qd) is np.ndarray else qd)]   # plain floats
-        return np.array([(-v - x) / dt for x in qd_c]), np.array([(v - x) / dt for x in qd_c])
+        return (self._qd_max_pm - np.minimum(np.maximum(qd, -p.qd_max), p.qd_max)) / p.dt
 
     # -- the tick --------------------------------------------------------------------------------------------
     def update(self, sample: Any, gait: Any, tau_int: Any, tau_int_desired: Any) -> TorqueCommand:
@@ -355,7 +359,8 @@ class WeccController:
         tau_f = self.friction.compensation(qd, tau_int[1:])                                       # (11)
         b_eom = tau_int - bg                                                                    # (24), §10 item 3
         b_eom[1:] -= tau_f
-        lo, hi = self.velocity_bounds(qd)                                                       # (27)
+        qdd_bounds = self._velocity_bounds(qd)                                                  # (27)
+        tau_bounds = bound * _MINUS_PLUS                                                        # (25)-(26)
         if not math.isfinite(M.sum() + sum(b_eom.tolist())):
             c.hold += 1
             return self._hold("model terms not finite", bound)
@@ -363,16 +368,16 @@ class WeccController:
         solve_time = 0.0
         note = ""
         if self._hard is not None:
-            res = self._hard.solve(M, b_eom, qdd_star, lo, hi, bound)
+            res = self._hard.solve(M, b_eom, qdd_star, qdd_bounds, tau_bounds)
             iters, solve_time = res.iterations, res.solve_time
             x = _solution(res)
             if x is not None:
-                return self._accept(x, bound, iters, solve_time, STATUS_OK, "")
+                return self._accept(x, tau_bounds, iters, solve_time, STATUS_OK, "")
             note = f"hard QP: {res.status}"
             if res.status_val not in _INFEASIBLE or self._soft is None:
                 c.hold += 1
                 return self._hold(note, bound, iters, solve_time)
-        res = self._soft.solve(M, b_eom, qdd_star, lo, hi, bound)
+        res = self._soft.solve(M, b_eom, qdd_star, qdd_bounds, tau_bounds)
         iters += res.iterations
         solve_time += res.solve_time
         x = _solution(res)
@@ -380,17 +385,17 @@ class WeccController:
             c.hold += 1
             return self._hold(f"{note + '; ' if note else ''}slack QP: {res.status}", bound, iters, solve_time)
         if self._hard is None:  # 'always' mode: the slack QP is the controller itself
-            return self._accept(x, bound, iters, solve_time, STATUS_OK, "")
+            return self._accept(x, tau_bounds, iters, solve_time, STATUS_OK, "")
         c.slack += 1
         c.last_failure = f"{note}: velocity rows slackened"
-        return self._accept(x, bound, iters, solve_time, STATUS_FALLBACK, c.last_failure)
+        return self._accept(x, tau_bounds, iters, solve_time, STATUS_FALLBACK, c.last_failure)
 
-    def _accept(self, x: np.ndarray, bound: np.ndarray, iters: int, solve_time: float, status: str,
+    def _accept(self, x: np.ndarray, tau_bounds: np.ndarray, iters: int, solve_time: float, status: str,
                 reason: str) -> TorqueCommand:
         # x is the solver's solution copied for this tick: its slices are this command's own arrays
         tau_qp = x[N_Q:N_Q + N_TAU]
         # ADMM meets the bounds to eps_abs; make them exact (the final saturation of §4.4 step 8)
-        tau = np.minimum(np.maximum(tau_qp, -bound), bound)
+        tau = np.minimum(np.maximum(tau_qp, tau_bounds[0]), tau_bounds[1])
         self._last_ok = tau
         self._hold_ticks = 0
         if status == STATUS_OK:

@@ -106,12 +106,48 @@ class FlightPass:
     p_right: np.ndarray  # (2,)
 
 
-@dataclass(frozen=True, slots=True)
 class _Kinematics:
-    J_left: np.ndarray
-    J_right: np.ndarray
-    a_left: np.ndarray
-    a_right: np.ndarray
+    """Ankle Jacobians (theta columns, world x/y rows) and drifts of one configuration, read on demand from a forward
+    pass kept in its own pinocchio Data (single stance needs one ankle only). Valid until the model's next pass."""
+
+    __slots__ = ("_model", "_data", "_frames", "_J", "_a")
+
+    def __init__(self, model, data, frames: tuple[int, int]) -> None:
+        self._model, self._data, self._frames = model, data, frames
+        self._J: list = [None, None]
+        self._a: list = [None, None]
+
+    def _leg(self, i: int) -> None:
+        m, d, fid = self._model, self._data, self._frames[i]
+        lwa = pin.LOCAL_WORLD_ALIGNED
+        # getFrameJacobian returns a fresh 6x7 array, so the view owns its data (same values as
+        # computeFrameJacobian, bit for bit)
+        self._J[i] = pin.getFrameJacobian(m, d, fid, lwa)[:2, 2:]
+        self._a[i] = pin.getFrameClassicalAcceleration(m, d, fid, lwa).linear[:2]
+
+    @property
+    def J_left(self) -> np.ndarray:
+        if self._J[0] is None:
+            self._leg(0)
+        return self._J[0]
+
+    @property
+    def J_right(self) -> np.ndarray:
+        if self._J[1] is None:
+            self._leg(1)
+        return self._J[1]
+
+    @property
+    def a_left(self) -> np.ndarray:
+        if self._a[0] is None:
+            self._leg(0)
+        return self._a[0]
+
+    @property
+    def a_right(self) -> np.ndarray:
+        if self._a[1] is None:
+            self._leg(1)
+        return self._a[1]
 
 
 def _build(urdf_text: str, lengths: dict[str, tuple[float, float]], keep_mass: tuple[str, ...] | None):
@@ -157,6 +193,7 @@ class ExoModel:
         self.rotor_inertia = float(rotor_inertia)
         self.gravity = 9.81
         self.data = self.model.createData()
+        self._kin_data = self.model.createData()   # the forward pass the ankle kinematics are read from
         self._pos_data = self.model.createData()
         self._leg_data = {leg: m.createData() for leg, m in self._leg_models.items()}
         self._frames = {leg: self.model.getFrameId(_ANKLE_FRAME.format(leg=leg)) for leg in _LEGS}
@@ -226,21 +263,15 @@ class ExoModel:
         key = (q5.tobytes(), v5.tobytes())
         if key == self._cache_key:
             return self._kin_cache
-        m, d = self.model, self.data
+        m, d = self.model, self._kin_data
         q, v = self._q7, self._v7
         q[2:] = q5
         v[2:] = v5
-        fl, fr = self._frame_left, self._frame_right
-        lwa = pin.LOCAL_WORLD_ALIGNED
-        # one forward pass (q, v, q-ddot = 0) serves the joint Jacobians and the drifts; getFrameJacobian returns a
-        # fresh 6x7 array, so the views below own their data (same values as computeFrameJacobian, bit for bit)
+        # one forward pass (q, v, q-ddot = 0) serves the joint Jacobians and the drifts of both ankles; its own Data,
+        # so the dynamics passes on self.data cannot disturb what _Kinematics reads later
         pin.forwardKinematics(m, d, q, v, self._zero7)
         pin.computeJointJacobians(m, d)
-        Jl = pin.getFrameJacobian(m, d, fl, lwa)[:2, 2:]
-        Jr = pin.getFrameJacobian(m, d, fr, lwa)[:2, 2:]
-        al = pin.getFrameClassicalAcceleration(m, d, fl, lwa).linear[:2]
-        ar = pin.getFrameClassicalAcceleration(m, d, fr, lwa).linear[:2]
-        self._kin_cache = _Kinematics(Jl, Jr, al, ar)
+        self._kin_cache = _Kinematics(m, d, (self._frame_left, self._frame_right))
         self._cache_key = key
         self._mass_cache = None
         self._dyn_cache = None
