@@ -21,6 +21,8 @@ stim_allocator_node:
     lead_adds_pretension: true
     torque_feedback_gain: 0.0            # cable topology only (fes_stim_allocator_cable.yaml); joint drives: off
     torque_feedback_reference_lag: 0.0
+    lead_time_constant: 0.0              # cable topology only (fes_stim_allocator_cable.yaml); joint drives: off
+    lead_filter: 0.005
     safety:
       watchdog: 0.01
       current_max_hip: 10.0

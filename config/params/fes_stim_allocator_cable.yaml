@@ -17,14 +17,17 @@ stim_allocator_node:
     pretension_current: 0.2
     sync_current_max: 1.0
     lead_adds_pretension: true
-    # Motor-layer torque feedback on the load cells (issue 6 follow-up): with the spec's cable response lag
-    # T_c = 20 ms the hip rows of (11) (α = 20, k1 = 0.4 in degrees, 0.32 A/unit) keep only ~12° phase margin,
-    # saturate into a ~5 Hz ±I_max limit cycle and trip S3 (after 22 s at 0.8 mph). i = i_u + k_T (F i_u − τ_m/B_e)
-    # with F = 1/(1 + T_f s) turns the lag into ≈ T_f + T_c/(1 + k_T) ≈ 7 ms at unit DC gain; F keeps the 1 kHz
-    # sign chatter of (11) from being multiplied by 1 + k_T (unfiltered, k_T ≥ 3 used up the slew limit and
-    # tripped within seconds). Measured: exo_fes/README.md "Cable topology".
-    torque_feedback_gain: 4.0
-    torque_feedback_reference_lag: 0.003
+    # Issue 6 follow-up, the spec's cable response lag T_c = 20 ms: the hip rows of (11) (α = 20, k1 = 0.4 in
+    # degrees, 0.32 A/unit) keep ~17° phase margin (34° on the joint drives), saturate in swing into a ~5 Hz
+    # ±I_max limit cycle and trip S3 (after 22 s at 0.8 mph). A lead (1 + T_lead s)/(1 + T_f s) with
+    # T_lead = T_c on the joint current command, applied before the ±I_max clamp so that it still acts when the
+    # hip command saturates, removes it. The load-cell torque feedback (torque_feedback_gain) was tried first: it
+    # shortens the small-signal lag but has no headroom while the command sits at I_max, and alone or with the
+    # lead it still tripped S3 at 0.8 mph (seeds 0 and 9): off. Measured: exo_fes/README.md "Cable topology".
+    lead_time_constant: 0.02
+    lead_filter: 0.005
+    torque_feedback_gain: 0.0
+    torque_feedback_reference_lag: 0.0
     safety:
       watchdog: 0.01
       current_max_hip: 10.0

@@ -1,4 +1,5 @@
-"""The cable topology's motor layer (torque feedback on the load cells) and the cycle segmentation of the metrics."""
+"""The cable topology's motor layer (lead compensator, optional load-cell torque feedback) and the cycle
+segmentation of the metrics."""
 
 from pathlib import Path
 
@@ -12,6 +13,8 @@ from exo_fes.nodes.fes_evaluate import CABLE
 from exo_sim.core.cable import CableDrives, CableParams
 
 ROOT = Path(__file__).resolve().parents[2]
+#: the load-cell torque feedback option (off in the shipped cable config, see fes_stim_allocator_cable.yaml)
+TF = {"topology": "cable", "torque_feedback_gain": 4.0, "torque_feedback_reference_lag": 0.003}
 
 
 def _cable_loop(cfg: AllocatorConfig, u_hip, n: int, cable_lag: float = 0.02) -> np.ndarray:
@@ -35,7 +38,7 @@ def test_torque_feedback_shortens_the_cable_lag_at_unit_dc_gain():
     u = 10.0  # → 0.8 · 0.4 · 10 = 3.2 A → 12.8 N m nominal
     nominal = 0.8 * 0.4 * u * 4.0
     off = _cable_loop(AllocatorConfig.from_dict(base), lambda k: u, 300)
-    on = _cable_loop(AllocatorConfig.from_dict(CABLE), lambda k: u, 300)
+    on = _cable_loop(AllocatorConfig.from_dict(TF), lambda k: u, 300)
     assert off[-1] == pytest.approx(nominal, rel=0.01) and on[-1] == pytest.approx(nominal, rel=0.02)
     t_off, t_on = _rise_time(off, nominal), _rise_time(on, nominal)
     assert 0.018 <= t_off <= 0.026  # T_c + T_i of the model
@@ -47,8 +50,8 @@ def test_torque_feedback_shortens_the_cable_lag_at_unit_dc_gain():
 def test_sign_chatter_is_not_amplified_by_the_filtered_reference():
     """(11)'s sgn term flips every tick; the inner loop must not multiply it by 1 + k_T (it ate the slew budget)."""
     chatter = lambda k: 1.0 * (1 if k % 2 else -1)  # noqa: E731  (±0.32 A: inside the slew limit)
-    cfg_f = AllocatorConfig.from_dict(CABLE)
-    cfg_raw = AllocatorConfig.from_dict({**CABLE, "torque_feedback_reference_lag": 0.0})
+    cfg_f = AllocatorConfig.from_dict(TF)
+    cfg_raw = AllocatorConfig.from_dict({**TF, "torque_feedback_reference_lag": 0.0})
     spread = {}
     for tag, cfg in (("filtered", cfg_f), ("raw", cfg_raw)):
         alloc = StimAllocator(cfg, SafetyLimits())
@@ -69,8 +72,35 @@ def test_sign_chatter_is_not_amplified_by_the_filtered_reference():
     assert spread["raw"] > 1.5 * spread["filtered"]
 
 
+def test_lead_compensator_cancels_the_cable_lag_small_signal():
+    u = 10.0
+    nominal = 0.8 * 0.4 * u * 4.0
+    step = lambda k: u if k >= 50 else 0.0  # noqa: E731  (the lead starts from the first command it sees)
+    off = _cable_loop(AllocatorConfig.from_dict({"topology": "cable"}), step, 350)[50:]
+    lead = _cable_loop(AllocatorConfig.from_dict(CABLE), step, 350)[50:]
+    assert lead[-1] == pytest.approx(nominal, rel=0.01)  # unit DC gain
+    # (1 + 20 ms s)/(1 + 5 ms s) · 1/(1 + 20 ms s): what is left is T_f + T_i, and the slew limit / I_max clamp
+    assert _rise_time(lead, nominal) <= 0.75 * _rise_time(off, nominal)  # 21 -> 14 ms here
+
+
+def test_lead_acts_before_the_current_clamp_so_saturated_swings_reverse_earlier():
+    """A hip command 3x beyond I_max at 3 Hz: the clamped current's zero crossings come ~T_lead − T_f earlier."""
+    w = 2 * np.pi * 3.0
+    u = lambda k: 3 * 31.25 * np.sin(w * k * 1e-3)  # noqa: E731  (31.25 units = 10 A)
+    crossings = {}
+    for tag, cfg in (("off", {"topology": "cable"}), ("lead", CABLE)):
+        alloc = StimAllocator(AllocatorConfig.from_dict(cfg), SafetyLimits())
+        net = np.array([(lambda a: a.motor_current[0] - a.motor_current[1])(
+            alloc.update(k * 1e-3, np.array([u(k), 0.0, 0.0, 0.0]), np.zeros(2))) for k in range(1000)])
+        assert np.abs(net).max() <= 10.0 + 1e-9  # S3 clamp still holds
+        crossings[tag] = np.flatnonzero(np.diff(np.sign(net[200:])) != 0)[:3] + 200
+    advance = (crossings["off"] - crossings["lead"]) * 1e-3
+    # phase lead of (1 + 0.02 s)/(1 + 0.005 s) at 3 Hz: 15.3° ≈ 14 ms
+    assert np.all((advance > 0.008) & (advance < 0.02)), advance
+
+
 def test_bad_load_cell_torque_stops_s11():
-    alloc = StimAllocator(AllocatorConfig.from_dict(CABLE), SafetyLimits())
+    alloc = StimAllocator(AllocatorConfig.from_dict(TF), SafetyLimits())
     ok = alloc.update(0.0, np.full(4, 5.0), np.zeros(2), np.zeros(4))
     assert not ok.safe_state and np.any(ok.motor_current > 0)
     out = alloc.update(0.001, np.full(4, 5.0), np.zeros(2), np.array([0.0, np.nan, 0.0, 0.0]))
@@ -104,8 +134,9 @@ def test_gait_cycles_leave_out_cycles_with_a_missed_heel_strike():
 
 @pytest.mark.slow
 def test_cable_topology_at_the_spec_lag_neither_trips_nor_oscillates():
-    """25 s on the paper's rig with T_c = 20 ms. Without the torque feedback this trips S3 after ~22 s (seed 9)
-    and the hips bang between ±I_max from the first seconds on (a ~5 Hz limit cycle)."""
+    """25 s on the paper's rig with T_c = 20 ms. Without the lead compensator this trips S3 after ~22 s (seed 9)
+    and the hips bang between ±I_max from the first seconds on (a ~5 Hz limit cycle: ~60 full swings per hip in
+    10 s, measured)."""
     spec = TrialSpec(speed_mph=0.8, seed=9, duration=25.0, allocator=CABLE)
     log = run_trial(spec)
     assert not log.stopped.any(), log.stop_reasons

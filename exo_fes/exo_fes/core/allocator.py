@@ -73,6 +73,12 @@ class AllocatorConfig:
     # the motors with gain 1 instead of 1 + k_T: amplified, it used up the S3 slew limit (1 A per tick) and the
     # loop lost its bandwidth (k_T ≥ 3 without this filter tripped S3 within seconds). 0 = unfiltered.
     torque_feedback_reference_lag: float = 0.0
+    # cable: lead compensator C(s) = (1 + T_lead s)/(1 + T_lead_filter s) on the joint current command of (20),
+    # after the S3 raw-command check and BEFORE the ±I_max clamp, so that its phase advance survives the swing
+    # phases where the hip command saturates (the torque feedback above has no headroom there). T_lead ≈ T_c
+    # cancels the cable lag; 0 = off.
+    lead_time_constant: float = 0.0
+    lead_filter: float = 0.005
 
     def validate(self) -> None:
         if self.topology not in ("bidirectional", "cable"):
@@ -166,6 +172,7 @@ class StimAllocator:
         self.latch.reset()
         self.current = np.zeros(self.n_motors)
         self._i_ref = np.zeros(4)          # F(s) i_u of the torque feedback (cable)
+        self._i_lead = None                # low-pass state of the lead compensator (cable)
         self._t_last: float | None = None
         self._muscle = np.zeros(2)        # chosen muscle per leg: +1 quadriceps, −1 hamstrings, 0 none
         self._muscle_since = np.full(2, -math.inf)
@@ -256,7 +263,15 @@ class StimAllocator:
             return self.safe_output(t)
         imax_j = lim.current_max
         saturated = np.abs(i_joint_raw) > imax_j
-        i_joint = np.clip(i_joint_raw, -imax_j, imax_j)
+        if c.lead_time_constant > 0.0:
+            # lead (1 + T_lead s)/(1 + T_f s) = 1 + (T_lead − T_f) s/(1 + T_f s): i + (T_lead/T_f − 1)(i − LPF_Tf(i))
+            if self._i_lead is None:
+                self._i_lead = i_joint_raw.copy()
+            self._i_lead += min(1.0, dt / c.lead_filter) * (i_joint_raw - self._i_lead)
+            i_cmd = i_joint_raw + (c.lead_time_constant / c.lead_filter - 1.0) * (i_joint_raw - self._i_lead)
+        else:
+            i_cmd = i_joint_raw
+        i_joint = np.clip(i_cmd, -imax_j, imax_j)
         if c.torque_feedback_gain > 0.0 and measured_torque is not None:
             tau_m = np.asarray(measured_torque, float).reshape(-1)
             if tau_m.shape != (4,) or not np.all(np.isfinite(tau_m)):  # S11: a bad load-cell torque stops

@@ -27,11 +27,11 @@ import numpy as np
 from exo_fes.core.evaluate import PAPER, TrialSpec, load_log, run_trial, save_log, trial_metrics, with_delay
 
 #: bump when a change makes earlier trial results incomparable (2: the whole log is kept, per-cycle metrics leave
-#: out cycles that span a missed heel strike, cable torque feedback); older results are re-run, not reused
+#: out cycles that span a missed heel strike); older results are re-run, not reused
 RESULTS_VERSION = 2
 
 #: the cable topology's motor layer, as in config/params/fes_stim_allocator_cable.yaml (a unit test checks it)
-CABLE = {"topology": "cable", "torque_feedback_gain": 4.0, "torque_feedback_reference_lag": 0.003}
+CABLE = {"topology": "cable", "lead_time_constant": 0.02, "lead_filter": 0.005}
 #: ē_s against the sliding term of (18): paper gains, the sliding term 10x weaker, and off (k7 = k8 = 0)
 ES_VARIANTS = {"paper": {}, "sliding_0.1x": {"k7": 0.65, "k8": 0.005}, "sliding_off": {"k7": 0.0, "k8": 0.0}}
 
@@ -104,8 +104,10 @@ def plan(args) -> dict[str, TrialSpec]:
         for seed in range(args.seeds):
             jobs[f"cable_{speed}mph_s{seed}"] = TrialSpec(speed_mph=speed, seed=seed, duration=args.duration,
                                                           allocator=CABLE, label="cable")
-    for lag in args.cable_lags:  # lag sweep, with and without the motor layer's torque feedback
+    for lag in args.cable_lags:  # lag sweep with the motor layer's lead compensator; without it at the spec's lag
         for tag, alloc in (("fb", CABLE), ("nofb", {"topology": "cable"})):
+            if tag == "nofb" and abs(lag - 0.02) > 1e-9:
+                continue
             jobs[f"cablelag_{tag}_{int(round(lag * 1000)):02d}ms"] = TrialSpec(
                 speed_mph=0.8, seed=100, duration=args.sweep_duration, allocator=alloc, cable={"cable_lag": lag},
                 label=f"cablelag:{tag}")
@@ -190,7 +192,7 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
     # cable topology (the paper's rig)
     cab = [r for n, r in sorted(results.items()) if n.startswith("cable_") and "mph_s" in n]
     if cab:
-        lines += ["## Cable topology (antagonistic cable pairs, T_c = 20 ms, motor-layer torque feedback)", "",
+        lines += ["## Cable topology (antagonistic cable pairs, T_c = 20 ms, motor-layer lead compensator)", "",
                   f"Allocator: `{CABLE}`; paper controller.", "",
                   "| trial | RMS knee L/R (deg) | RMS hip L/R (deg) | stopped | hip current at I_max "
                   "| lead switches/cycle |",
@@ -214,7 +216,7 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
             lag.setdefault(tag, []).append((ms, r["knee_rms"], r["hip_rms"], r["stopped_at"] if r["stopped"] else None))
     if lag:
         lines += ["## Cable response lag sweep (0.8 mph, paper controller)", "",
-                  "| T_c (ms) | torque feedback | RMS knee | RMS hip | safety stop at (s) |", "|---|---|---|---|---|"]
+                  "| T_c (ms) | lead compensator | RMS knee | RMS hip | safety stop at (s) |", "|---|---|---|---|---|"]
         for tag in sorted(lag):
             for ms, k, h, st in sorted(lag[tag]):
                 lines.append(f"| {ms} | {'on' if tag == 'fb' else 'off'} | {k:.2f} | {h:.2f} | {st or '-'} |")
