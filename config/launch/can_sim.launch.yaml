@@ -7,14 +7,15 @@ launch:
   - arg: {name: rate, default: "333.33", description: "SYNC / control rate [Hz]"}
   - arg: {name: can_interface, default: "serial_fast", description: "serial_fast (chunked reads) or serial (python-can's own class; per-byte reads, too slow for 333 Hz on a loaded machine)"}
   # Supervision. max_missed_cycles keeps the bridge's default (2): the emulated drives answer each SYNC in the
-  # relay's receive call and their answers go back in one write, so one drive is never late alone (measured: no
-  # drive missed 2 SYNCs in a row while others answered). What this shared 2-core machine cannot give is the
-  # scheduling of the emulator process within the cycle: whole SYNCs go unanswered when it is descheduled.
-  # Measured with this launch file (WECC graph, ExoSim plant, 333 Hz, 90 s, load average 8.7-10.2, 2026-12-14):
-  # 17 % of SYNCs answered late, by no drive in runs of up to 38 SYNCs (114 ms), heartbeat gaps up to 185 ms; at
-  # load 7.6 (bridge + emulator only, soak_supervision.py, 60 s): 2.5 %, runs of up to 7, gaps up to 112 ms.
-  # Hence max_stalled_cycles 100 (300 ms) and heartbeat_timeout 0.5 s here, about 2.6x the worst measured;
-  # on a quiet machine the hardware defaults (10 / 0.15) hold: max_stalled_cycles:=10 heartbeat_timeout:=0.15.
+  # relay's receive call, their answers go back in one write and carry one bus timestamp, so one drive is never
+  # late alone (measured: no drive ever missed 2 SYNCs in a row while others answered). What this shared 2-core
+  # machine cannot give is the scheduling of the emulator process within the cycle: whole SYNCs go unanswered
+  # when it (or the whole graph) is descheduled. Measured with this launch file (WECC graph, ExoSim plant, 333 Hz,
+  # 2026-12-14): at load 8.7-10.6, 17-36 % of SYNCs answered late, by no drive, in runs of up to 38-79 SYNCs,
+  # heartbeat gaps up to 131-185 ms; with 2 / 100 / 0.5 s no supervision trip in 95 s at load 9.6-10.6. At load
+  # 7.6 (soak_supervision.py --cross-process, 60 s) the hardware defaults held: runs of up to 7, gaps up to 112 ms.
+  # Hence max_stalled_cycles 100 (300 ms) and heartbeat_timeout 0.5 s here; on a quiet machine pass
+  # max_stalled_cycles:=10 heartbeat_timeout:=0.15 (exo_hw_can/README.md "can_sim with the default supervision").
   # Real drives answer in hardware within the cycle: keep the defaults of can_bridge.yaml on the exoskeleton.
   - arg: {name: max_missed_cycles, default: "2", description: "SYNCs a drive may leave unanswered while others answer (the hardware default 2 holds here)"}
   - arg: {name: max_stalled_cycles, default: "100", description: "SYNCs no drive answers before all are lost (emulated on a loaded shared machine: 100; hardware default 10)"}

@@ -575,7 +575,12 @@ class CanBridge:
 
     def _decide(self, now: float) -> Decision:
         ready = all(d.state == State.OPERATION_ENABLED and not d.faulted for d in self.drives)
+        before = len(self.safety.latched)
         self._decision = self.safety.decide(np.where(np.isfinite(self._qd), self._qd, 0.0), now, ready)
+        for reason in self.safety.latched[before:]:     # latched by the decision itself (command watchdog)
+            self.log(f"[fault] {reason}")
+            if self.on_fault is not None:
+                self.on_fault(reason)
         return self._decision
 
     def rpdo_torque(self, data: bytes) -> int:
