@@ -224,8 +224,8 @@ class _VirtualMassQP:
         if core is not None:
             # the compiled solver directly: osqp's Python wrapper adds ~60 µs per tick (derivative cache, info
             # namespace), more than the solve itself; semantics are the same as OSQP.update()/solve().
-            core.update_data_vec(q=q, l=lo, u=up)
-            core.update_data_mat(P_x=None, P_i=None, A_x=self._ax, A_i=None)
+            core.update_data_vec(q, lo, up)                    # (q, l, u), positional: no keyword parsing
+            core.update_data_mat(None, None, self._ax, None)   # (P_x, P_i, A_x, A_i): values only, same pattern
             core.solve()
             info = core.info
             return QPResult(info.status_val, info.status, info.iter, info.solve_time, np.array(core.solution.x))
