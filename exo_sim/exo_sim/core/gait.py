@@ -192,26 +192,25 @@ class ReferenceGait:
         return u / self.n
 
     def stack(self, extra: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """For ``sample_stacked``: the [n, 12 + k] table of the joint table, its time derivative and ``extra``
-        ([n, k] on the same phase grid), and its periodic forward differences (row i+1 − row i)."""
-        table = np.hstack((self._table, self._dtable, np.asarray(extra, float).reshape(self.n, -1)))
+        """For ``sample_stacked``: the [n, 14 + k] table [q (7), v (7), ``extra`` ([n, k] on the same phase grid)]
+        with zero x0 and ẋ0 columns (x0 = v t is not periodic: ``sample_stacked`` writes it), and its periodic
+        forward differences (row i+1 − row i)."""
+        zero = np.zeros((self.n, 1))
+        table = np.hstack((zero, self._table, zero, self._dtable, np.asarray(extra, float).reshape(self.n, -1)))
         return table, np.roll(table, -1, axis=0) - table
 
-    def sample_stacked(self, t: float, stacked: tuple[np.ndarray, np.ndarray], q: np.ndarray, v: np.ndarray
-                       ) -> np.ndarray:
-        """``sample_into`` and the ``extra`` columns of a ``stack`` table at t, with one interpolation (the same
-        arithmetic as ``sample_into``, so the same values); returns the interpolated extra columns."""
+    def sample_stacked(self, t: float, stacked: tuple[np.ndarray, np.ndarray], out: np.ndarray) -> None:
+        """``sample_into`` and the ``extra`` columns of a ``stack`` table at t with one interpolation, written to
+        ``out`` [14 + k] = [q_ref (7), v_ref (7), extra] (the same arithmetic as ``sample_into``, so the same
+        values)."""
         table, step = stacked
         u = (t / self.period) % 1.0 * self.n
         i = int(u)
         w = u - i
         i %= self.n
-        row = table[i] + w * step[i]
-        q[1:] = row[:6]
-        v[1:] = row[6:12]
-        q[0] = self.speed * t
-        v[0] = self.speed
-        return row[12:]
+        np.add(table[i], np.multiply(w, step[i]), out)     # row i + w (row i+1 − row i)
+        out[0] = self.speed * t
+        out[7] = self.speed
 
     def sample(self, t: float) -> GaitReference:
         q = np.zeros(7)

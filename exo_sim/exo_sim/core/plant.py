@@ -150,8 +150,9 @@ class ExoSim:
         self._setup_parameters()
         self._setup_muscles()
         self._setup_model_feedforward()
-        self._qr = np.zeros(7)
-        self._vr = np.zeros(7)
+        # the reference (q_r, v_r) and the model feedforward of the current tick, views of one interpolated row
+        self._ref_row = np.zeros(19)
+        self._qr, self._vr, self._ff_ref = self._ref_row[0:7], self._ref_row[7:14], self._ref_row[14:19]
         self.reset()
 
     # ------------------------------------------------------------------------------------------------------
@@ -255,6 +256,7 @@ class ExoSim:
                              np.full(4, float(n)), np.full(5, float(n)), np.full(4, self.G / h))
         # the tick averages in ``step``: sums times 1 / n (and impulse sums times 1 / (n h))
         self._inv4, self._inv5, self._n5 = np.full(4, 1.0 / n), np.full(5, 1.0 / n), np.full(5, float(n))
+        self._neg_inv4 = -self._inv4
         self._grf_scale = np.full((2, 2), 1.0 / n / h)
         if self.cuffs:
             self.Kc = np.asarray(c.cuff_stiffness, float)
@@ -441,10 +443,10 @@ class ExoSim:
     def truth(self) -> GroundTruth:
         """What really happened during the last control tick (built on first read)."""
         if self._truth is None:
-            t, tau_int, tau_h, tau_m, tau_f, muscle, gl, gr, lc, rc, q, v, events, fallen, tau_link = self._raw
+            t, tau_int, tau_h, tau_m, friction, muscle, gl, gr, lc, rc, q, v, events, fallen, tau_link = self._raw
             self._truth = GroundTruth(
                 t=t, interaction_torque=np.array(tau_int, float), human_torque=np.array(tau_h, float),
-                motor_torque=np.array(tau_m, float), friction_torque=-np.array(tau_f, float),
+                motor_torque=np.array(tau_m, float), friction_torque=np.array(friction, float),
                 muscle_torque=np.array(muscle, float), grf_left=np.array(gl, float), grf_right=np.array(gr, float),
                 left_contact=lc, right_contact=rc, alpha=self._alpha(float(gl[1]), float(gr[1]), lc, rc), q=q.copy(),
                 v=v.copy(), gait_phase=self.gait.phase(t), events=events, fallen=fallen,
@@ -528,7 +530,8 @@ class ExoSim:
         tau_link = mul(acc_link, inv4)
         tau_h = mul(acc_h, inv5)
         tau_int = tau_h if acc_int is acc_h else mul(acc_int, inv5)   # the same for the torque source (spec §9.2)
-        self._make_truth(tau_int, tau_h, tau_m, mul(acc_f, inv4), muscle, grf[0], grf[1], tau_link, events)
+        friction = mul(acc_f, self._neg_inv4)      # −τ_f: the friction torque acting on the joints
+        self._make_truth(tau_int, tau_h, tau_m, friction, muscle, grf[0], grf[1], tau_link, events)
         self._last_sample = self.sensors.measure(self.t, self.q, self.v, tau_link, grf[0], grf[1])
         return self._last_sample
 
@@ -569,7 +572,8 @@ class ExoSim:
         """The reference (q_r, v_r, written to ``_qr``/``_vr``) and the human's feedforward τ_ff at the current
         phase: the model-based part (``_setup_model_feedforward``) plus the learnt phase-indexed part (``_learn``)."""
         if self._ref_stack is not None:
-            ff = self.gait.sample_stacked(self.t, self._ref_stack, self._qr, self._vr)
+            self.gait.sample_stacked(self.t, self._ref_stack, self._ref_row)
+            ff = self._ff_ref
         else:
             self.gait.sample_into(self.t, self._qr, self._vr)
             ff = self._zero5
@@ -966,12 +970,12 @@ class ExoSim:
         raise RuntimeError("contact active set did not converge in 8 iterations")
 
     # ------------------------------------------------------------------------------------------------------
-    def _make_truth(self, tau_int, tau_h, tau_m, tau_f, muscle, grf_l, grf_r, tau_link, events) -> None:
+    def _make_truth(self, tau_int, tau_h, tau_m, friction, muscle, grf_l, grf_r, tau_link, events) -> None:
         """Keep the tick's raw truth; the GroundTruth is built only when ``truth`` is read (the batch mode takes
         ``truth_record()``). The arrays passed in are fresh per tick and never modified afterwards."""
         self.events_total |= events
         self._truth = None
-        self._raw = (self.t, tau_int, tau_h, tau_m, tau_f, muscle, grf_l, grf_r, bool(self.active[0]),
+        self._raw = (self.t, tau_int, tau_h, tau_m, friction, muscle, grf_l, grf_r, bool(self.active[0]),
                      bool(self.active[1]), self.q.copy(), self.v.copy(), int(events), bool(self.fallen), tau_link)
 
     @staticmethod
@@ -988,8 +992,8 @@ class ExoSim:
     def truth_record(self) -> tuple:
         """The last tick's ground truth as a tuple in ``batch._TRUTH_FIELDS`` order, without building a
         GroundTruth (the arrays are the plant's own per-tick ones: read, do not modify)."""
-        t, tau_int, tau_h, tau_m, tau_f, muscle, gl, gr, lc, rc, q, v, events, fallen, tau_link = self._raw
-        return (tau_int, tau_h, tau_m, -tau_f, muscle, gl, gr, lc, rc, self._alpha(gl[1], gr[1], lc, rc), q, v,
+        t, tau_int, tau_h, tau_m, friction, muscle, gl, gr, lc, rc, q, v, events, fallen, tau_link = self._raw
+        return (tau_int, tau_h, tau_m, friction, muscle, gl, gr, lc, rc, self._alpha(gl[1], gr[1], lc, rc), q, v,
                 self.gait.phase(t), events, fallen, tau_link)
 
     # ------------------------------------------------------------------------------------------------------
