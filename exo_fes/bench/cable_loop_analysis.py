@@ -7,6 +7,7 @@ Linearised hip loop of the rig (spec §2.4/§7.2), one leg, knee straight:
   actuator   A(s) = 1 / ((1 + T_i s)(1 + T_c s))   current loop + cable response lag (§7.2 items 1, 5)
   torque feedback (allocator, torque_feedback_gain k_T, reference filter F = 1/(1 + T_f s)), measured one tick late:
              τ / (B_e i_u) = A (1 + k_T F) / (1 + k_T A e^{-s Δt})
+  lead compensator (allocator lead_time_constant T_lead, lead_filter T_f): (1 + T_lead s)/(1 + T_f s) on i_u,
   and one tick of delay around the loop (sense → command → step).
 The sign terms of (11) saturate the hip current (10 A ≈ 39 N m) in swing; saturation lowers the loop's describing
 function gain, so the margin is given for gain scales 1 down to 0.3 (the worst one counts: with the PD zero at
@@ -36,7 +37,8 @@ def hip_params() -> tuple[float, float, float]:
     return m, c.hip_damping, k_g
 
 
-def loop(w: np.ndarray, t_c: float, k_t: float, t_f: float, scale: float = 1.0) -> np.ndarray:
+def loop(w: np.ndarray, t_c: float, k_t: float, t_f: float, scale: float = 1.0, lead: float = 0.0,
+         lead_f: float = 0.005) -> np.ndarray:
     ctrl, alloc = FesControllerConfig(), AllocatorConfig()
     m, b, k_g = hip_params()
     s = 1j * w
@@ -49,13 +51,15 @@ def loop(w: np.ndarray, t_c: float, k_t: float, t_f: float, scale: float = 1.0) 
     if k_t > 0:
         f = 1.0 / (1 + t_f * s)
         act = act * (1 + k_t * f) / (1 + k_t * act * delay)
+    if lead > 0:
+        act = act * (1 + lead * s) / (1 + lead_f * s)
     p = 1.0 / (m * s ** 2 + b * s + k_g)
     return c * act * p * delay
 
 
-def margin(t_c: float, k_t: float, t_f: float, scale: float) -> tuple[float, float]:
+def margin(t_c: float, k_t: float, t_f: float, scale: float, lead: float = 0.0) -> tuple[float, float]:
     w = np.logspace(0, 3.5, 20000)
-    lw = loop(w, t_c, k_t, t_f, scale)
+    lw = loop(w, t_c, k_t, t_f, scale, lead)
     mag = np.abs(lw)
     i = int(np.flatnonzero(mag >= 1.0)[-1])  # last gain crossover
     return float(w[i]), float(180.0 + np.degrees(np.angle(lw[i])))
@@ -66,14 +70,15 @@ def main() -> None:
     print(f"hip: M = {m:.2f} kg m², b = {b} N m s/rad, k_g = {k_g:.1f} N m/rad; (11) α = 20, k1 = 0.4 (deg), "
           f"0.32 A/unit, B_e = 4 N m/A")
     print("phase margin of the hip loop [deg] (crossover rad/s), worst over gain scale 1 ... 0.3")
-    print(f"{'T_c ms':>7} | {'no torque feedback':>28} | {'k_T = 4, T_f = 3 ms':>28} | {'k_T = 4 unfiltered':>28}")
+    heads = ("plain", "lead T_lead = T_c, T_f = 5 ms", "torque fb k_T 4, T_f 3 ms")
+    print(f"{'T_c ms':>7} | " + " | ".join(f"{h:>30}" for h in heads))
     for t_c in (0.002, 0.005, 0.010, 0.020, 0.030):
         cells = []
-        for k_t, t_f in ((0.0, 0.0), (4.0, 0.003), (4.0, 1e-6)):
-            res = [margin(t_c, k_t, t_f, sc) for sc in (1.0, 0.7, 0.5, 0.3)]
+        for k_t, t_f, lead in ((0.0, 0.0, 0.0), (0.0, 0.0, t_c), (4.0, 0.003, 0.0)):
+            res = [margin(t_c, k_t, t_f, sc, lead) for sc in (1.0, 0.7, 0.5, 0.3)]
             worst = min(res, key=lambda x: x[1])
             cells.append(f"{res[0][1]:6.1f} ({res[0][0]:5.1f}), worst {worst[1]:5.1f}")
-        print(f"{t_c * 1e3:7.0f} | " + " | ".join(f"{c:>28}" for c in cells))
+        print(f"{t_c * 1e3:7.0f} | " + " | ".join(f"{c:>30}" for c in cells))
 
 
 if __name__ == "__main__":
