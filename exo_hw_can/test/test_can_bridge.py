@@ -22,7 +22,7 @@ from exo_hw_can.core.budget import BusLoadError
 from exo_hw_can.core.cia402 import State
 from exo_hw_can.core.loopback import build_loopback, default_config, default_safety
 
-RATE = 200.0          # in-process tests share the GIL with the emulator: 5 ms periods keep them robust here
+RATE = 200.0          # 5 ms periods keep the suite light on this shared machine (bench_faults.py runs 500 Hz)
 PERIOD = 1.0 / RATE
 NAMES = list(JOINT_NAMES)
 CMD = np.array([8.0, -4.0, 6.0, -5.0])
