@@ -240,8 +240,8 @@ class InteractionTorqueEstimator:
             self._y = raw.copy()
         else:
             w = 2.0 * math.pi * dt * fc
-            a = w / (w + 1.0)  # first-order IIR, the CORC form (spec §6)
-            self._y = self._y + a * (raw - self._y)
+            a = w / (w + 1.0)  # first-order IIR, the CORC form (spec §6), per entry in plain floats
+            self._y = np.array([y + a * (r - y) for y, r in zip(self._y.tolist(), raw.tolist())])
         self._t_prev = t
         return self._y.copy()
 
