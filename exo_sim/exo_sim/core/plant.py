@@ -582,7 +582,7 @@ class ExoSim:
         u = self.gait.phase(self.t) * self.learn_bins
         b = int(u) % self.learn_bins
         w = u - int(u)
-        return ff + self.ff_table[b] + w * self._ff_step[b]
+        return np.add(np.add(ff, self.ff_table[b]), np.multiply(w, self._ff_step[b]))   # ff + tab_b + w Δtab_b
 
     def _loading_response(self) -> np.ndarray | None:
         """The person's loading response (``human_landing_load``): a leading foot that has touched down, in its late
