@@ -94,11 +94,10 @@ class HapticRenderer:
         p = self.params
         self._q_star = p.q_star()
         self._transparency = p.mode == "transparency"
-        # Table V gains for the four (left, right) phase combinations, built once (read-only)
-        self._gains = {(ls, rs): p.gains(ls, rs) for ls in (False, True) for rs in (False, True)}
-        for k, c in self._gains.values():
-            k.flags.writeable = False
-            c.flags.writeable = False
+        # Table V gains for the four (left, right) phase combinations, built once, as plain floats
+        self._gains = {(ls, rs): tuple(g.tolist() for g in p.gains(ls, rs)) for ls in (False, True)
+                       for rs in (False, True)}
+        self._q_star_list = self._q_star.tolist()
         self._a_nominal = lowpass_coefficient(p.dt, p.cutoff_hz)
         self._q5 = np.zeros(5)
         self._v5 = np.zeros(5)
@@ -115,8 +114,8 @@ class HapticRenderer:
     def output(self) -> np.ndarray:
         return self._y.copy()
 
-    def _vectors(self, sample: Any) -> tuple[np.ndarray, np.ndarray] | None:
-        """(q5, v5) of the sample in the renderer's own buffers, or None when malformed or not finite."""
+    def _vectors(self, sample: Any) -> tuple[list, list] | None:
+        """(q5, v5) of the sample as plain floats, or None when malformed or not finite."""
         try:
             q, qd = sample.q, sample.qd
             q5, v5 = self._q5, self._v5
@@ -128,9 +127,10 @@ class HapticRenderer:
                 return None
         except (AttributeError, TypeError, ValueError):
             return None
-        if not math.isfinite(sum(q5.tolist()) + sum(v5.tolist())):   # NaN/inf propagate through the sum
+        ql, vl = q5.tolist(), v5.tolist()
+        if not math.isfinite(sum(ql) + sum(vl)):   # NaN/inf propagate through the sum
             return None
-        return q5, v5
+        return ql, vl
 
     def update(self, t: float | None, sample: Any, gait: Any) -> np.ndarray:
         p = self.params
@@ -151,13 +151,14 @@ class HapticRenderer:
             return np.zeros(5)
         q5, v5 = vectors
         k, c = self._gains[(bool(gait.left_stance), bool(gait.right_stance))]
-        raw = k * (q5 - self._q_star) + c * v5          # (28)
+        # per entry in plain floats (the same operations as the array form, for 5 entries a fraction of its cost)
+        raw = [ki * (qi - si) + ci * vi for ki, qi, si, ci, vi in zip(k, q5, self._q_star_list, c, v5)]   # (28)
         raw[0] = 0.0                                     # K0 = C0 = 0
-        self.raw = raw
+        self.raw = np.array(raw)
         if self._t is None or t is None:
             a = self._a_nominal
         else:
             a = lowpass_coefficient(min(max(float(t) - self._t, 0.0), p.max_dt), p.cutoff_hz)
         self._t = t
-        self._y = self._y + a * (raw - self._y)   # 5 Hz LPF (§10 item 17)
+        self._y = np.array([y + a * (r - y) for y, r in zip(self._y.tolist(), raw)])   # 5 Hz LPF (§10 item 17)
         return self._y.copy()
