@@ -682,7 +682,7 @@ class ExoSim:
         q, v = self.q, self.v
         for k in range(n):
             if friction:
-                th = tanh(mul(v, inv_vs))                       # tanh(v / v_s), smoothed sign of (11)
+                th = tanh(mul(v, inv_vs))                       # tanh(v / v_s): the smoothed Coulomb sign
                 model.armature = sub(armc, mul(hc0, mul(th, th)))   # implicit friction slope h c0 (1 − th²) / v_s
             cat(model, data, q, v)
             Jl[:] = jac(model, data, fl, lwa)[:2]
