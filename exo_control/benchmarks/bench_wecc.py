@@ -85,10 +85,10 @@ def run(controller: str, mode: str, data: list, model: ExoModel, floor_target: f
     gsm, est, ren, ctrl = pipe.gait_machine, pipe.estimator, pipe.renderer, pipe.controller
     clock, cpu = time.perf_counter, time.thread_time
 
-    def chain(record: list | None) -> None:
+    def chain(record: np.ndarray | None) -> None:
         gait_prev = None
         prev = (None, None)
-        for s in data:
+        for k, s in enumerate(data):
             c0 = cpu()
             t0 = clock()
             gait = gsm.update(s.t, s.grf_left, s.grf_right)
@@ -105,14 +105,15 @@ def run(controller: str, mode: str, data: list, model: ExoModel, floor_target: f
                 t4 = clock()
                 fixed_work(floor_rounds)
                 t5 = clock()
-                record.append((t1 - t0, t3 - t2, t3 - t0, t5 - t4, cmd.qp_iterations, cmd.solve_time, c3 - c0))
+                # into a preallocated array: the bench itself keeps no new objects alive (no gc it would trigger)
+                record[k] = (t1 - t0, t3 - t2, t3 - t0, t5 - t4, cmd.qp_iterations, cmd.solve_time, c3 - c0)
 
     floor_rounds = 1
     chain(None)                      # warm-up (imports, caches), then the timed run from a fresh state
     for part in (gsm, est, ren, ctrl):
         part.reset()
     floor_rounds = calibrate(floor_target) if floor_target > 0 else 1
-    rec: list = []
+    rec = np.zeros((len(data), 7))
     gc.collect()
     gc.freeze()                      # what start-up leaves behind is never scanned again (as in a node)
     collections = [0]
@@ -127,7 +128,7 @@ def run(controller: str, mode: str, data: list, model: ExoModel, floor_target: f
     finally:
         gc.callbacks.remove(count)
         gc.unfreeze()
-    a = np.array(rec)
+    a = rec
     return {"est": a[:, 0], "ctrl": a[:, 1], "total": a[:, 2], "floor": a[:, 3], "iters": a[:, 4],
             "solve": a[:, 5], "cpu": a[:, 6], "gc": collections[0], "counters": getattr(ctrl, "counters", None)}
 
