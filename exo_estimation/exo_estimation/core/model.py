@@ -16,8 +16,11 @@ Generalized gravity is g = dV/dq with y up (spec §10 item 5); b = nle - g (Cori
 The apparent rotor inertia is NOT in these M (link-side equations (1), (15)-(17)); ``rotor_matrix()`` gives it for
 the places where tau_motor is the actuation (QP (24), identification (14)), spec §3.2 and §10 item 25.
 
-No rclpy here. Hot-path methods reuse one pinocchio Data and cache the last (q5, v5) pass, so asking for the left
-and right stance terms and the Jacobians of the same sample costs one pinocchio pass.
+No rclpy here. Hot-path methods reuse pinocchio Data objects and cache the last (q5, v5) pass, so asking for the
+left and right stance terms and the Jacobians of the same sample costs one pinocchio pass (the estimator and the
+controller of one tick share it when they share the model, as in ControlPipeline). Returned arrays are copies. An
+ExoModel is therefore not thread-safe: share one only between callers on one thread (e.g. nodes on one
+single-threaded executor).
 """
 
 from __future__ import annotations
