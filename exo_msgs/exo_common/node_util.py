@@ -6,6 +6,7 @@ value, destroy the node and shut rclpy down in ``finally``.
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 from typing import Any, Callable
@@ -111,7 +112,12 @@ def spin_until(executor, context, should_stop: Callable[[], bool] = lambda: Fals
     Rounds of ``spin_until_future_complete(never, timeout)`` rather than ``spin()``: with rclpy 7.1.6 the
     EventsExecutor's ``spin()`` without a timeout keeps 40-60 % of a core busy while idle and returns neither on
     SIGINT/SIGTERM nor on context shutdown; with a timeout it idles at < 1 %, returns on both, and one round
-    dispatches all callbacks of ``timeout_sec`` inside C++. The same loop serves the SingleThreadedExecutor."""
+    dispatches all callbacks of ``timeout_sec`` inside C++. The same loop serves the SingleThreadedExecutor.
+
+    Before the first round, everything built at start-up (nodes, models, solvers) is moved out of the garbage
+    collector's reach (``gc.freeze``), so that a collection during a tick scans only what the ticks allocate."""
+    gc.collect()
+    gc.freeze()
     never = Future()
     while context.ok() and not should_stop():
         executor.spin_until_future_complete(never, timeout_sec=timeout_sec)
