@@ -11,6 +11,7 @@ from exo_fes.core.evaluate import TrialSpec, gait_cycles, run_trial, trial_metri
 from exo_fes.core.safety import SafetyLimits
 from exo_fes.nodes.fes_evaluate import CABLE
 from exo_sim.core.cable import CableDrives, CableParams
+from scipy.signal import butter, sosfiltfilt
 
 ROOT = Path(__file__).resolve().parents[2]
 #: the load-cell torque feedback option (off in the shipped cable config, see fes_stim_allocator_cable.yaml)
@@ -135,8 +136,7 @@ def test_gait_cycles_leave_out_cycles_with_a_missed_heel_strike():
 @pytest.mark.slow
 def test_cable_topology_at_the_spec_lag_neither_trips_nor_oscillates():
     """25 s on the paper's rig with T_c = 20 ms. Without the lead compensator this trips S3 after ~22 s (seed 9)
-    and the hips bang between ±I_max from the first seconds on (a ~5 Hz limit cycle: ~60 full swings per hip in
-    10 s, measured)."""
+    and the hips bang between ±I_max from the first seconds on (a ~5 Hz limit cycle)."""
     spec = TrialSpec(speed_mph=0.8, seed=9, duration=25.0, allocator=CABLE)
     log = run_trial(spec)
     assert not log.stopped.any(), log.stop_reasons
@@ -144,13 +144,10 @@ def test_cable_topology_at_the_spec_lag_neither_trips_nor_oscillates():
     e = np.degrees(log.e[a:])
     rms = np.sqrt((e ** 2).mean(axis=0))
     assert rms[[0, 2]].max() < 4.7 and rms[[1, 3]].max() < 8.5, rms
-    # limit-cycle signature: the hip's net motor current swinging from +I_max to −I_max within 0.25 s
-    net = log.current[a:, [0, 4]] - log.current[a:, [1, 5]]
-    sat = np.sign(net) * (np.abs(net) >= 9.5)
-    flips = 0
-    for j in range(2):
-        idx = np.flatnonzero(sat[:, j])
-        flips += int(np.sum((np.diff(sat[idx, j]) != 0) & (np.diff(idx) < 250)))
-    assert flips <= 15 * 2, flips  # per hip: at most ~1 full swing a gait cycle (15 s / 2 s ≈ 7.5 cycles)
+    # limit-cycle signature: hip error in the 3-8 Hz band (the ~5 Hz oscillation). Measured over 10-20 s at 0.8 mph:
+    # joint drives 0.71-0.76°, cable with the lead 0.82-0.84°, cable without it 1.12-1.20° (then the S3 stop)
+    band = sosfiltfilt(butter(2, [3.0, 8.0], btype="band", fs=1000.0, output="sos"), e, axis=0)
+    osc = np.sqrt((band[:, [0, 2]] ** 2).mean(axis=0))
+    assert osc.max() < 1.0, osc
     m = trial_metrics(log, spec, log.period)
     assert m["c1_multi_lead_samples"] == 0 and m["c3_negative_cable_current"] == 0 and m["c3_slew_violations"] == 0

@@ -1,12 +1,14 @@
 """fes_evaluate: the hybrid FES evaluation of issue 6 (spec §6, §7.1), headless, no ROS.
 
 3-minute trials at 0.5 and 0.8 mph, several seeds, for the paper's controller and the delay-aware variant; a
-muscle-delay sweep; C14 (kinematic only), C15 (e-stop), the cable topology. Each trial's result is written to
-``<out>/trials/<name>.json`` as soon as it completes, and finished trials are skipped on a re-run, so an
-interrupted evaluation loses nothing. Writes ``summary.md`` / ``summary.json`` (Table-2 metrics beside the
-paper's, claims C1-C7 and C10-C16 with pass/fail) and PNG plots.
+muscle-delay sweep; C14 (kinematic only), C15 (e-stop); the cable topology (the paper's rig, T_c = 20 ms) at both
+speeds and a cable-lag sweep; ē_s with the sliding term of (18) weakened and off. Each trial's result is written to
+``<out>/trials/<name>.json`` (and its whole 1 kHz log to ``<name>.log.npz``) as soon as it completes, and finished
+trials are skipped on a re-run, so an interrupted evaluation loses nothing; ``--rescore`` recomputes the metrics
+of finished trials from their logs. Writes ``summary.md`` / ``summary.json`` (Table-2 metrics beside the paper's,
+claims C1-C7 and C10-C16 with pass/fail) and PNG plots.
 
-    fes_evaluate [--out results/fes_eval] [--seeds 3] [--duration 180] [--workers 1] [--quick]
+    fes_evaluate [--out results/fes_eval] [--seeds 3] [--duration 180] [--workers 1] [--quick] [--only PATTERN..]
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ RESULTS_VERSION = 2
 
 #: the cable topology's motor layer, as in config/params/fes_stim_allocator_cable.yaml (a unit test checks it)
 CABLE = {"topology": "cable", "lead_time_constant": 0.02, "lead_filter": 0.005}
+#: seeds of the cable-lag sweep (100: the EMD sweep's seed, whose start-up transient trips S3 at 20 ms, see README)
+CABLE_SWEEP_SEEDS = (0, 1, 100)
 #: ē_s against the sliding term of (18): paper gains, the sliding term 10x weaker, and off (k7 = k8 = 0)
 ES_VARIANTS = {"paper": {}, "sliding_0.1x": {"k7": 0.65, "k8": 0.005}, "sliding_off": {"k7": 0.0, "k8": 0.0}}
 
@@ -108,9 +112,10 @@ def plan(args) -> dict[str, TrialSpec]:
         for tag, alloc in (("fb", CABLE), ("nofb", {"topology": "cable"})):
             if tag == "nofb" and abs(lag - 0.02) > 1e-9:
                 continue
-            jobs[f"cablelag_{tag}_{int(round(lag * 1000)):02d}ms"] = TrialSpec(
-                speed_mph=0.8, seed=100, duration=args.sweep_duration, allocator=alloc, cable={"cable_lag": lag},
-                label=f"cablelag:{tag}")
+            for seed in CABLE_SWEEP_SEEDS:
+                jobs[f"cablelag_{tag}_{int(round(lag * 1000)):02d}ms_s{seed}"] = TrialSpec(
+                    speed_mph=0.8, seed=seed, duration=args.sweep_duration, allocator=alloc,
+                    cable={"cable_lag": lag}, label=f"cablelag:{tag}")
     # ē_s (spec §10): the sliding term of (18) pins e_s; without it / weaker, e_s is free to grow
     for tag, ctrl in ES_VARIANTS.items():
         jobs[f"es_{tag}"] = TrialSpec(speed_mph=0.8, seed=101, duration=args.sweep_duration, controller=ctrl,
@@ -209,17 +214,26 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
                             "stopped": [r["name"] for r in cab if r["stopped"]]}
         lines += ["", f"Cable group mean knee {_mean_sd(kn)[0]:.2f}°, hip {_mean_sd(hp)[0]:.2f}°; worst leg-trial "
                   f"knee {max(kn):.2f}° / hip {max(hp):.2f}° (paper 8.5 / 4.7).", ""]
-    lag = {}
+    by_lag: dict = {}
     for n, r in sorted(results.items()):
         if n.startswith("cablelag_"):
             tag, ms = n.split("_")[1], int(n.split("_")[2][:-2])
-            lag.setdefault(tag, []).append((ms, r["knee_rms"], r["hip_rms"], r["stopped_at"] if r["stopped"] else None))
-    if lag:
-        lines += ["## Cable response lag sweep (0.8 mph, paper controller)", "",
-                  "| T_c (ms) | lead compensator | RMS knee | RMS hip | safety stop at (s) |", "|---|---|---|---|---|"]
-        for tag in sorted(lag):
-            for ms, k, h, st in sorted(lag[tag]):
-                lines.append(f"| {ms} | {'on' if tag == 'fb' else 'off'} | {k:.2f} | {h:.2f} | {st or '-'} |")
+            by_lag.setdefault((tag, ms), []).append(r)
+    lag: dict = {}
+    if by_lag:
+        lines += ["## Cable response lag sweep (0.8 mph, paper controller, seeds " +
+                  ", ".join(str(x) for x in CABLE_SWEEP_SEEDS) + ")", "",
+                  "| T_c (ms) | lead compensator | RMS knee (runs without stop) | RMS hip | safety stops (seed: s) |",
+                  "|---|---|---|---|---|"]
+        for (tag, ms), rs in sorted(by_lag.items()):
+            ok = [r for r in rs if not r["stopped"]]
+            k = _mean_sd([r["knee_rms"] for r in ok])[0]
+            h = _mean_sd([r["hip_rms"] for r in ok])[0]
+            stops = ", ".join(f"{r['seed']}: {r['stopped_at']:.1f}" for r in rs if r["stopped"]) or "-"
+            lines.append(f"| {ms} | {'on' if tag == 'fb' else 'off'} | {k:.2f} ({len(ok)}/{len(rs)}) | {h:.2f} | "
+                         f"{stops} |")
+            lag.setdefault(tag, []).append((ms, k, h, min((r["stopped_at"] for r in rs if r["stopped"]),
+                                                         default=None)))
         lines.append("")
         summary["cable_lag_sweep"] = lag
     es = {n[3:]: r for n, r in results.items() if n.startswith("es_")}
@@ -317,13 +331,16 @@ def plots(out: Path, results: dict, summary: dict) -> list[str]:
     import matplotlib.pyplot as plt
 
     made = []
-    for variant in VARIANTS:
+    for variant in (*VARIANTS, "cable"):
         f = out / "trials" / f"{variant}_0.8mph_s0.log.npz"
         if not f.exists():
             continue
         log = load_log(f)
         a = max(0, log.t.size - int(round(3 * log.period / 1e-3)))  # the last three gait cycles
-        d = {"q": log.q[a:], "q_d": log.q_d[a:], "pw": log.pw[a:], "current": log.current[a:]}
+        cur = log.current[a:]
+        if cur.shape[1] == 8:  # cable pairs: the net current per joint (+ motor − − motor)
+            cur = cur[:, 0::2] - cur[:, 1::2]
+        d = {"q": log.q[a:], "q_d": log.q_d[a:], "pw": log.pw[a:], "current": cur}
         t = log.t[a:]
         fig, ax = plt.subplots(4, 1, figsize=(10, 9), sharex=True)
         for j, name in enumerate(("left hip", "left knee", "right hip", "right knee")):
@@ -353,6 +370,25 @@ def plots(out: Path, results: dict, summary: dict) -> list[str]:
         ax[2].set_xlabel("time (s)")
         fig.suptitle(f"Stimulation and motor commands, 0.8 mph, {variant}")
         p = out / f"commands_{variant}.png"
+        fig.tight_layout()
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        made.append(str(p))
+    if summary.get("cable_lag_sweep"):
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for tag, pts in sorted(summary["cable_lag_sweep"].items()):
+            pts = sorted(pts)
+            lbl = "with lead compensator" if tag == "fb" else "without (stopped at {})".format(
+                ", ".join(f"{p[3]:.0f} s" for p in pts if p[3] is not None) or "-")
+            ax.plot([p[0] for p in pts], [p[1] for p in pts], "o-" if tag == "fb" else "x", ms=8, label=f"knee, {lbl}")
+            ax.plot([p[0] for p in pts], [p[2] for p in pts], "s--" if tag == "fb" else "+", ms=8, label=f"hip, {lbl}")
+        ax.axhline(8.5, color="grey", lw=0.8, ls=":")
+        ax.axhline(4.7, color="grey", lw=0.8, ls=":")
+        ax.set_xlabel("cable response lag T_c (ms)")
+        ax.set_ylabel("RMS error (deg)")
+        ax.legend(fontsize=8)
+        ax.set_title("Cable topology: tracking error vs cable lag, 0.8 mph")
+        p = out / "cable_lag_sweep.png"
         fig.tight_layout()
         fig.savefig(p, dpi=110)
         plt.close(fig)
