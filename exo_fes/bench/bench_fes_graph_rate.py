@@ -4,7 +4,8 @@ Starts fes_controller_node + stim_allocator_node (installed executables, own ROS
 publishes joint_states (the reference gait) at each rate for a few seconds, and counts the stim_cmd answers that
 carry the sample's stamp: answered fraction and sample → stim_cmd latency (median, p99). Prints figures only.
 
-    . ros_ws/env.sh && python exo_fes/bench/bench_fes_graph_rate.py [--rates 250 500 1000] [--seconds 5]
+    . ros_ws/env.sh && python exo_fes/bench/bench_fes_graph_rate.py [--rates 250 500 1000] [--seconds 5] \
+        [--executors events single_threaded]
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ def core_tick_us(n: int = 5000) -> tuple[float, float]:
     return float(np.median(a)), float(np.percentile(a, 99))
 
 
-def graph_rate(rates: list[float], seconds: float) -> None:
+def graph_rate(rates: list[float], seconds: float, executor: str = "events") -> None:
     import rclpy
     from exo_common.joints import JOINT_NAMES
     from exo_common.node_util import COMMAND_QOS, SENSOR_QOS
@@ -55,7 +56,7 @@ def graph_rate(rates: list[float], seconds: float) -> None:
     env = ros_env(dom)
     ref = GaitReference.for_speed(0.8)
     args = ["--ros-args", "-p", "kinematic_delay:=0.2", "-p", "safety.watchdog:=0.5",
-            "-p", "safety.current_stop_factor:=1000.0"]
+            "-p", "safety.current_stop_factor:=1000.0", "-p", f"executor:={executor}"]
     with ProcessGroup(out=None) as group:
         for exe in ("fes_controller_node", "stim_allocator_node"):
             p = group.start(exe, [installed_executable("exo_fes", exe), *args], env=env)
@@ -126,10 +127,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rates", type=float, nargs="+", default=[250.0, 500.0, 1000.0])
     ap.add_argument("--seconds", type=float, default=5.0)
+    ap.add_argument("--executors", nargs="+", default=["events"], choices=("events", "single_threaded"),
+                    help="executor parameter of the two FES nodes; several: one graph each, in this order")
     a = ap.parse_args()
     med, p99 = core_tick_us()
     print(f"core tick (controller + allocator, no ROS): median {med:.1f} us, p99 {p99:.1f} us")
-    graph_rate(a.rates, a.seconds)
+    for executor in a.executors:
+        print(f"executor {executor}:")
+        graph_rate(a.rates, a.seconds, executor)
 
 
 if __name__ == "__main__":

@@ -160,7 +160,7 @@ class FesControllerNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(FesControllerNode, args)
+    return run_node(FesControllerNode, args, executor="events")
 
 
 if __name__ == "__main__":

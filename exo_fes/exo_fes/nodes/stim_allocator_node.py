@@ -154,7 +154,7 @@ class StimAllocatorNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(StimAllocatorNode, args)
+    return run_node(StimAllocatorNode, args, executor="events")
 
 
 if __name__ == "__main__":
