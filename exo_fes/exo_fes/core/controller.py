@@ -45,6 +45,13 @@ class FesControllerConfig:
     kin_angle_unit: str = "deg"          # D1: "deg" (default) or "rad" for (6)-(11)
     switching: str = "sign"              # D16: "sign" (paper) or "sat" (boundary layer)
     sat_eps_r: float = 0.5               # [deg/s-equivalent in kin units] boundary layer width on r_κ
+    # Stride fade-in over the S9 treadmill ramp: q_d = q_0 + s(t) (q_ref(t) − q_0), s = min(1, t_on / (N T_gait)),
+    # q_0 = the measured posture at the first kinematic tick, t_on = time since then, N = this many reference gait
+    # cycles (the belt ramps over 5); 0 = off (the paper's full stride from the first tick). Why (cable rig,
+    # exo_fes/README.md "Start-up on the cable rig"): a full-speed stride against the ramping belt puts the hip
+    # commands of (11) at 40-50 A raw in cycles 2-4 (≤ 38 A after the ramp, ≤ 28 A with the fade-in), and through
+    # the 20 ms cable lag they pass I_stop for > t_hold (S3 stop). The metrics start 6 cycles after the ramp.
+    stride_fade_in_cycles: float = 0.0
     # (15)-(18) stiffness loop (SI)
     k6: float = 0.05
     k7: float = 6.5
@@ -98,7 +105,8 @@ class FesControllerConfig:
         for name in ("alpha", "k1", "k6", "stiffness_period", "sat_eps_r", "sat_eps_es", "es_max", "ff_k_m"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"fes controller: {name} must be > 0")
-        for name in ("k2", "k3", "k4", "k5", "k7", "k8", "ff_lead", "ff_gain", "ff_feedback_scale", "ff_predictor"):
+        for name in ("k2", "k3", "k4", "k5", "k7", "k8", "ff_lead", "ff_gain", "ff_feedback_scale", "ff_predictor",
+                     "stride_fade_in_cycles"):
             if getattr(self, name) < 0:
                 raise ValueError(f"fes controller: {name} must be >= 0")
         if min(self.stiffness_k1, self.stiffness_k2) <= 0 or not 1 <= self.stiffness_harmonics <= 200:
@@ -276,6 +284,7 @@ class HybridFesController:
         self.kinematic_on = False
         self.stiffness_on = False
         self._t_last: float | None = None
+        self._fade_from: tuple[float, np.ndarray] | None = None  # (t, q) of the first kinematic tick (fade-in)
 
     def enable(self, kinematic: bool, stiffness: bool) -> None:
         """Start-up order S9: stiffness only after kinematic; switching stiffness on starts from e_s = u_s = 0."""
@@ -287,6 +296,8 @@ class HybridFesController:
         if not stiffness:
             self.u_s[:] = 0.0
             self.e_s[:] = 0.0
+        if not kinematic:
+            self._fade_from = None
         self.kinematic_on, self.stiffness_on = bool(kinematic), bool(stiffness)
 
     def stiffness_at(self, t: float, phase: float) -> np.ndarray:
@@ -294,10 +305,25 @@ class HybridFesController:
             return self.spring(phase * self.reference.period)
         return self.spring(t)
 
+    def _fade_in(self, ref: ReferenceSample, x: FesInput) -> ReferenceSample:
+        """Stride fade-in (``stride_fade_in_cycles``): q_0 + s (q_ref − q_0) and its derivatives (s linear in t)."""
+        if self._fade_from is None:
+            self._fade_from = (x.t, np.asarray(x.q, float).copy())
+        t0, q0 = self._fade_from
+        span = self.cfg.stride_fade_in_cycles * self.reference.period
+        s = (x.t - t0) / span
+        if s >= 1.0:
+            return ref
+        s, ds = max(s, 0.0), 1.0 / span
+        dq = ref.q - q0
+        return ReferenceSample(q0 + s * dq, s * ref.qd + ds * dq, s * ref.qdd + 2.0 * ds * ref.qd, ref.phase)
+
     def update(self, x: FesInput, freeze: np.ndarray | None = None) -> UpperCommand:
         """One control tick. ``freeze`` (2 bools) pauses the e_s integration of a saturated knee (D10)."""
         c = self.cfg
         ref = self.reference.sample(x.t, x.phase, x.phase_rate)
+        if c.stride_fade_in_cycles > 0.0 and self.kinematic_on:
+            ref = self._fade_in(ref, x)
         dt = self.dt if self._t_last is None else min(max(x.t - self._t_last, 0.0), 0.05)
         if self._t_last is None:
             dt = self.dt

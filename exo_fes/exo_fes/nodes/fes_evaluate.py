@@ -34,7 +34,10 @@ RESULTS_VERSION = 2
 
 #: the cable topology's motor layer, as in config/params/fes_stim_allocator_cable.yaml (a unit test checks it)
 CABLE = {"topology": "cable", "lead_time_constant": 0.02, "lead_filter": 0.005}
-#: seeds of the cable-lag sweep (100: the EMD sweep's seed, whose start-up transient trips S3 at 20 ms, see README)
+#: the cable rig's controller overrides, as in config/params/fes_controller_cable.yaml (a unit test checks it): the
+#: stride fades in over the treadmill ramp (without it seed 100 trips S3 at 2.3 s at 20 ms lag, see README)
+CABLE_CONTROLLER = {"stride_fade_in_cycles": 5.0}
+#: seeds of the cable-lag sweep (100: the EMD sweep's seed, whose start-up transient tripped S3 at 20 ms, see README)
 CABLE_SWEEP_SEEDS = (0, 1, 100)
 #: ē_s against the sliding term of (18): paper gains, the sliding term 10x weaker, and off (k7 = k8 = 0)
 ES_VARIANTS = {"paper": {}, "sliding_0.1x": {"k7": 0.65, "k8": 0.005}, "sliding_off": {"k7": 0.0, "k8": 0.0}}
@@ -107,7 +110,8 @@ def plan(args) -> dict[str, TrialSpec]:
     for speed in (0.5, 0.8):
         for seed in range(args.seeds):
             jobs[f"cable_{speed}mph_s{seed}"] = TrialSpec(speed_mph=speed, seed=seed, duration=args.duration,
-                                                          allocator=CABLE, label="cable")
+                                                          allocator=CABLE, controller=CABLE_CONTROLLER,
+                                                          label="cable")
     for lag in args.cable_lags:  # lag sweep with the motor layer's lead compensator; without it at the spec's lag
         for tag, alloc in (("fb", CABLE), ("nofb", {"topology": "cable"})):
             if tag == "nofb" and abs(lag - 0.02) > 1e-9:
@@ -115,7 +119,7 @@ def plan(args) -> dict[str, TrialSpec]:
             for seed in CABLE_SWEEP_SEEDS:
                 jobs[f"cablelag_{tag}_{int(round(lag * 1000)):02d}ms_s{seed}"] = TrialSpec(
                     speed_mph=0.8, seed=seed, duration=args.sweep_duration, allocator=alloc,
-                    cable={"cable_lag": lag}, label=f"cablelag:{tag}")
+                    controller=CABLE_CONTROLLER, cable={"cable_lag": lag}, label=f"cablelag:{tag}")
     # ē_s (spec §10): the sliding term of (18) pins e_s; without it / weaker, e_s is free to grow
     for tag, ctrl in ES_VARIANTS.items():
         jobs[f"es_{tag}"] = TrialSpec(speed_mph=0.8, seed=101, duration=args.sweep_duration, controller=ctrl,
@@ -198,7 +202,7 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
     cab = [r for n, r in sorted(results.items()) if n.startswith("cable_") and "mph_s" in n]
     if cab:
         lines += ["## Cable topology (antagonistic cable pairs, T_c = 20 ms, motor-layer lead compensator)", "",
-                  f"Allocator: `{CABLE}`; paper controller.", "",
+                  f"Allocator: `{CABLE}`; paper controller with `{CABLE_CONTROLLER}`.", "",
                   "| trial | RMS knee L/R (deg) | RMS hip L/R (deg) | stopped | hip current at I_max "
                   "| lead switches/cycle |",
                   "|---|---|---|---|---|---|"]
