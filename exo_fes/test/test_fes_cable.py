@@ -1,5 +1,5 @@
-"""The cable topology's motor layer (lead compensator, optional load-cell torque feedback) and the cycle
-segmentation of the metrics."""
+"""The cable topology's motor layer (lead compensator, optional load-cell torque feedback), its start-up (the
+stride fade-in of the controller over the treadmill ramp) and the cycle segmentation of the metrics."""
 
 from pathlib import Path
 
@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 import yaml
 from exo_fes.core.allocator import AllocatorConfig, StimAllocator
+from exo_fes.core.controller import FesControllerConfig, FesInput, HybridFesController
 from exo_fes.core.evaluate import TrialSpec, gait_cycles, run_trial, trial_metrics
 from exo_fes.core.safety import SafetyLimits
-from exo_fes.nodes.fes_evaluate import CABLE
+from exo_fes.core.trajectory import GaitReference
+from exo_fes.nodes.fes_evaluate import CABLE, CABLE_CONTROLLER
 from exo_sim.core.cable import CableDrives, CableParams
 from scipy.signal import butter, sosfiltfilt
 
@@ -124,6 +126,56 @@ def test_cable_params_file_is_the_evaluated_configuration():
     params = p["stim_allocator_node"]["ros__parameters"]
     for k, v in CABLE.items():
         assert params[k] == v, k
+
+
+def test_cable_controller_params_file_is_the_evaluated_configuration():
+    base = yaml.safe_load((ROOT / "config/params/fes_controller.yaml").read_text())["fes_controller_node"]
+    cable = yaml.safe_load((ROOT / "config/params/fes_controller_cable.yaml").read_text())["fes_controller_node"]
+    base, cable = base["ros__parameters"], cable["ros__parameters"]
+    assert base["stride_fade_in_cycles"] == FesControllerConfig().stride_fade_in_cycles == 0.0  # joint drives: off
+    for k, v in CABLE_CONTROLLER.items():
+        assert cable[k] == v, k
+    assert {k: v for k, v in cable.items() if k not in CABLE_CONTROLLER} == \
+        {k: v for k, v in base.items() if k not in CABLE_CONTROLLER}  # nothing else differs
+
+
+def test_stride_fade_in_starts_at_the_measured_posture_and_ends_on_the_reference():
+    ref = GaitReference.for_speed(0.8)
+    c = HybridFesController(FesControllerConfig.from_dict({"stride_fade_in_cycles": 2.0}), ref)
+    plain = HybridFesController(FesControllerConfig(), ref)
+    q0 = ref.sample(0.05).q + np.radians([3.0, -4.0, 2.0, 1.0])  # the leg is not exactly on the reference
+    c.enable(True, False)
+    plain.enable(True, False)
+    o = c.update(FesInput(0.05, q0, np.zeros(4), np.zeros(2)))
+    assert o.q_d == pytest.approx(q0) and o.e == pytest.approx(np.zeros(4), abs=1e-12)  # no step at the start
+    # halfway: q_0 + 0.5 (q_ref − q_0), and q̇_d is the time derivative of that (finite difference)
+    t = 0.05 + 0.5 * 2.0 * ref.period
+    qd_num = (c.update(FesInput(t + 1e-4, q0, np.zeros(4), np.zeros(2))).q_d
+              - c.update(FesInput(t - 1e-4, q0, np.zeros(4), np.zeros(2))).q_d) / 2e-4
+    o = c.update(FesInput(t, q0, np.zeros(4), np.zeros(2)))
+    assert o.q_d == pytest.approx(q0 + 0.5 * (ref.sample(t).q - q0))
+    assert o.qd_d == pytest.approx(qd_num, rel=1e-4, abs=1e-6)
+    # after the fade-in the command is the paper's law on the plain reference, bit for bit
+    t = 0.05 + 2.0 * ref.period + 0.3
+    x = FesInput(t, q0, np.zeros(4), np.zeros(2))
+    assert np.array_equal(c.update(x).u_kappa, plain.update(x).u_kappa)
+    # switching the kinematic loop off and on again fades in afresh from the posture then
+    c.enable(False, False)
+    c.enable(True, False)
+    q1 = ref.sample(t).q + np.radians([-2.0, 5.0, 0.0, 0.0])
+    assert c.update(FesInput(t + 0.001, q1, np.zeros(4), np.zeros(2))).q_d == pytest.approx(q1)
+
+
+def test_cable_start_at_the_spec_lag_does_not_trip_seed_100():
+    """0.8 mph, T_c = 20 ms, seed 100 (the EMD sweep's seed), 6 s: the start-up with the treadmill ramp. With the
+    full-speed stride from the first tick the left hip's raw command passes I_stop for 50 ms at ~2.3 s and S3 stops
+    the run (whether or not the stiffness loop is on); the cable config fades the stride in over the ramp."""
+    base = dict(speed_mph=0.8, seed=100, duration=6.0, allocator=CABLE, cable={"cable_lag": 0.02})
+    log = run_trial(TrialSpec(**base, controller=CABLE_CONTROLLER))
+    assert not log.stopped.any(), log.stop_reasons
+    assert np.degrees(np.abs(log.e[100:])).max() < 15.0  # the start stays near the (faded-in) reference
+    old = run_trial(TrialSpec(**{**base, "duration": 2.5}))  # the scenario is a real test: without it, S3 trips
+    assert old.stopped.any() and any("over-current" in r for r in old.stop_reasons), old.stop_reasons
 
 
 def test_gait_cycles_leave_out_cycles_with_a_missed_heel_strike():
