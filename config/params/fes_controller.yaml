@@ -22,6 +22,7 @@ fes_controller_node:
     kin_angle_unit: deg
     switching: sign
     sat_eps_r: 0.5
+    robust_norm: joint             # (11) robust-term norm: joint (paper) | leg (the cable rig: fes_controller_cable.yaml)
     stride_fade_in_cycles: 0.0     # S9 stride fade-in over the treadmill ramp; on for the cable rig only (fes_controller_cable.yaml)
     k6: 0.05
     k7: 6.5

@@ -1,5 +1,5 @@
 # fes_controller_node (exo_fes) for the paper's rig (antagonistic cable pairs, with fes_stim_allocator_cable.yaml):
-# the same as fes_controller.yaml except stride_fade_in_cycles. Upper layer of the hybrid FES controller, (11), (15)-(18).
+# the same as fes_controller.yaml except robust_norm and stride_fade_in_cycles (why: below). Laws (11), (15)-(18).
 # Defaults = spec/hybrid_fes.md §3.6 gains and §9 decisions (angles in degrees for (6)-(11), SI for (15)-(18),
 # sign-based switching, K2 = 14), with the §10 change: k8_knee_command_unit = si. Every value is logged at start-up.
 # Floats must stay floats (write 14.0, not 14): parameters are typed.
@@ -23,6 +23,12 @@ fes_controller_node:
     kin_angle_unit: deg
     switching: sign
     sat_eps_r: 0.5
+    # Mid-run on the cable rig (exo_fes/README.md "Cable topology"): with the paper's shared norm of (11), one
+    # knee's delayed-muscle error (~20°, ‖z_κ‖ ≈ 600) adds ~12 A through k4‖z_κ‖² to the OTHER leg's hip while that
+    # hip sits at I_max; through the 20 ms cable lag its raw command passes I_stop for > 50 ms (S3 stop: 0.8 mph
+    # seed 2 at 95 s, seed 5 at 131 s). The hip-fixed rig's legs are mechanically independent (§2.4), so each
+    # leg's rows use that leg's own norm (no stop in those runs; hip RMS +0.2°).
+    robust_norm: leg
     # Start-up on the cable rig (issue 6, exo_fes/README.md "Start-up on the cable rig"): during the S9 treadmill
     # ramp (5 cycles) a full-speed stride against the slow belt puts the raw hip commands of (11) at 40-50 A in
     # cycles 2-4 (≤ 38 A after the ramp); through the 20 ms cable lag they pass I_stop = 40 A for > 50 ms and S3

@@ -28,6 +28,7 @@ from .trajectory import GaitReference, ReferenceSample
 
 HIP_IDX = (0, 2)
 KNEE_IDX = (1, 3)
+LEG_ROWS = ([0, 1], [2, 3])  # [hip, knee] rows of the left and right leg
 DEG = 180.0 / math.pi
 
 
@@ -52,6 +53,13 @@ class FesControllerConfig:
     # commands of (11) at 40-50 A raw in cycles 2-4 (≤ 38 A after the ramp, ≤ 28 A with the fade-in), and through
     # the 20 ms cable lag they pass I_stop for > t_hold (S3 stop). The metrics start 6 cycles after the ramp.
     stride_fade_in_cycles: float = 0.0
+    # Norm in the robust terms k3‖z_κ‖ + k4‖z_κ‖² + k5‖u_s‖ of (11): "joint" (paper: z_κ and u_s of all four joints)
+    # or "leg" (each leg's rows use that leg's [e, r] of hip and knee and its own u_s). "leg" is for the hip-fixed
+    # rig, whose legs are mechanically independent (§2.4: each leg's dynamics and uncertainty depend on its own
+    # state only). Why (cable rig, exo_fes/README.md "Cable topology"): with the shared norm one knee's delayed-
+    # muscle error (20° → ‖z_κ‖ ≈ 600) adds ~12 A to the OTHER leg's hip command while it sits at I_max, and
+    # through the 20 ms cable lag its raw command passes I_stop for > t_hold (S3 stop at 95 s and 131 s, seeds 2, 5).
+    robust_norm: str = "joint"
     # (15)-(18) stiffness loop (SI)
     k6: float = 0.05
     k7: float = 6.5
@@ -94,7 +102,8 @@ class FesControllerConfig:
     def validate(self) -> None:
         choices = {"kin_angle_unit": ("deg", "rad"), "switching": ("sign", "sat"),
                    "k7_form": ("norm", "literal", "abs"), "k8_knee_command_unit": ("si", "native"),
-                   "stiffness_clock": ("time", "gait"), "delay_compensation": ("none", "feedforward")}
+                   "stiffness_clock": ("time", "gait"), "delay_compensation": ("none", "feedforward"),
+                   "robust_norm": ("joint", "leg")}
         for name, allowed in choices.items():
             if getattr(self, name) not in allowed:
                 raise ValueError(f"fes controller: {name} = {getattr(self, name)!r}, must be one of {allowed}")
@@ -346,7 +355,13 @@ class HybridFesController:
         u_ff = np.zeros(4)
         if self.kinematic_on:
             # (11) with ‖u_s‖ of the previous tick (D17)
-            robust = c.k2 + c.k3 * z_norm + c.k4 * z_norm * z_norm + c.k5 * math.sqrt(float(self.u_s @ self.u_s))
+            if c.robust_norm == "leg":
+                robust = np.zeros(4)
+                for leg, rows in enumerate(LEG_ROWS):
+                    z_leg = math.sqrt(float(e[rows] @ e[rows] + r[rows] @ r[rows]))
+                    robust[rows] = c.k2 + c.k3 * z_leg + c.k4 * z_leg * z_leg + c.k5 * abs(float(self.u_s[leg]))
+            else:
+                robust = c.k2 + c.k3 * z_norm + c.k4 * z_norm * z_norm + c.k5 * math.sqrt(float(self.u_s @ self.u_s))
             switch = sgn(r) if c.switching == "sign" else np.clip(r / c.sat_eps_r, -1.0, 1.0)
             u_kappa = c.k1 * r + robust * switch
             if self.feedforward is not None:

@@ -99,7 +99,8 @@ RANGES = {"alpha": (1e-6, 1e3), "k1": (1e-9, 1e3), "k6": (1e-9, 1e3), "stiffness
           "hip_max_deg": (0.0, 120.0), "tension_min_valid": (-1e3, 0.0), "activation_order": (1, 2)}
 CHOICES = {"kin_angle_unit": ("deg", "rad"), "switching": ("sign", "sat"), "k7_form": ("norm", "literal", "abs"),
            "k8_knee_command_unit": ("si", "native"), "stiffness_clock": ("time", "gait"),
-           "delay_compensation": ("none", "feedforward"), "topology": ("bidirectional", "cable")}
+           "delay_compensation": ("none", "feedforward"), "topology": ("bidirectional", "cable"),
+           "robust_norm": ("joint", "leg")}
 
 
 def declare_dataclass(node, cls, prefix: str = "", read_only: bool = True) -> dict:

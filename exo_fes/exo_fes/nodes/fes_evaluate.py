@@ -35,8 +35,9 @@ RESULTS_VERSION = 2
 #: the cable topology's motor layer, as in config/params/fes_stim_allocator_cable.yaml (a unit test checks it)
 CABLE = {"topology": "cable", "lead_time_constant": 0.02, "lead_filter": 0.005}
 #: the cable rig's controller overrides, as in config/params/fes_controller_cable.yaml (a unit test checks it): the
-#: stride fades in over the treadmill ramp (without it seed 100 trips S3 at 2.3 s at 20 ms lag, see README)
-CABLE_CONTROLLER = {"stride_fade_in_cycles": 5.0}
+#: stride fades in over the treadmill ramp (without it seed 100 trips S3 at 2.3 s at 20 ms lag), and the robust
+#: terms of (11) use each leg's own norm (with the shared one seeds 2 and 5 trip S3 mid-run); see README
+CABLE_CONTROLLER = {"stride_fade_in_cycles": 5.0, "robust_norm": "leg"}
 #: seeds of the cable-lag sweep (100: the EMD sweep's seed, whose start-up transient tripped S3 at 20 ms, see README)
 CABLE_SWEEP_SEEDS = (0, 1, 100)
 #: ē_s against the sliding term of (18): paper gains, the sliding term 10x weaker, and off (k7 = k8 = 0)
