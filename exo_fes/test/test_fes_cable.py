@@ -166,6 +166,25 @@ def test_stride_fade_in_starts_at_the_measured_posture_and_ends_on_the_reference
     assert c.update(FesInput(t + 0.001, q1, np.zeros(4), np.zeros(2))).q_d == pytest.approx(q1)
 
 
+def test_robust_terms_per_leg_keep_one_knee_error_out_of_the_other_hip():
+    ref = GaitReference.for_speed(0.8)
+    e = np.array([0.0, 0.0, 1.0, -20.0])  # deg: only the right leg is off (a delayed right knee)
+    out = {}
+    for norm in ("joint", "leg"):
+        c = HybridFesController(FesControllerConfig.from_dict({"robust_norm": norm}), ref)
+        c.enable(True, False)
+        s = ref.sample(0.3)
+        out[norm] = c.update(FesInput(0.3, s.q - np.radians(e), s.qd, np.zeros(2)))
+    r = 20.0 * e
+    z = np.sqrt(e @ e + r @ r)
+    shared = 0.35 + 0.002 * z + 0.0001 * z * z
+    assert out["joint"].u_kappa == pytest.approx(0.4 * r + shared * np.sign(r), rel=1e-6)  # the paper's (11)
+    z_r = np.sqrt(e[2:] @ e[2:] + r[2:] @ r[2:])
+    per_leg = np.array([0.35, 0.35, 0.35 + 0.002 * z_r + 0.0001 * z_r ** 2, 0.35 + 0.002 * z_r + 0.0001 * z_r ** 2])
+    assert out["leg"].u_kappa == pytest.approx(0.4 * r + per_leg * np.sign(r), rel=1e-6)
+    assert out["leg"].u_kappa[[0, 1]] == pytest.approx([0.0, 0.0])  # sgn(0) = 0: the left leg is left alone
+
+
 def test_cable_start_at_the_spec_lag_does_not_trip_seed_100():
     """0.8 mph, T_c = 20 ms, seed 100 (the EMD sweep's seed), 6 s: the start-up with the treadmill ramp. With the
     full-speed stride from the first tick the left hip's raw command passes I_stop for 50 ms at ~2.3 s and S3 stops
