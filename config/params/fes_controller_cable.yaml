@@ -29,7 +29,7 @@ fes_controller_node:
     # seed 2 at 95 s, seed 5 at 131 s). The hip-fixed rig's legs are mechanically independent (§2.4), so each
     # leg's rows use that leg's own norm (no stop in those runs; hip RMS +0.2°).
     robust_norm: leg
-    # Start-up on the cable rig (issue 6, exo_fes/README.md "Start-up on the cable rig"): during the S9 treadmill
+    # Start-up on the cable rig (issue 6, exo_fes/README.md "Cable topology"): during the S9 treadmill
     # ramp (5 cycles) a full-speed stride against the slow belt puts the raw hip commands of (11) at 40-50 A in
     # cycles 2-4 (≤ 38 A after the ramp); through the 20 ms cable lag they pass I_stop = 40 A for > 50 ms and S3
     # stops the run (0.8 mph seed 100 at 2.3 s; seed 0 had 50 ms over at 4 s). The reference's stride therefore

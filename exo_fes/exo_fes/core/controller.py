@@ -49,7 +49,7 @@ class FesControllerConfig:
     # Stride fade-in over the S9 treadmill ramp: q_d = q_0 + s(t) (q_ref(t) − q_0), s = min(1, t_on / (N T_gait)),
     # q_0 = the measured posture at the first kinematic tick, t_on = time since then, N = this many reference gait
     # cycles (the belt ramps over 5); 0 = off (the paper's full stride from the first tick). Why (cable rig,
-    # exo_fes/README.md "Start-up on the cable rig"): a full-speed stride against the ramping belt puts the hip
+    # exo_fes/README.md "Cable topology"): a full-speed stride against the ramping belt puts the hip
     # commands of (11) at 40-50 A raw in cycles 2-4 (≤ 38 A after the ramp, ≤ 28 A with the fade-in), and through
     # the 20 ms cable lag they pass I_stop for > t_hold (S3 stop). The metrics start 6 cycles after the ramp.
     stride_fade_in_cycles: float = 0.0

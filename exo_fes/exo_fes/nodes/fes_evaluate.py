@@ -226,7 +226,7 @@ def summarise(results: dict[str, dict], args) -> tuple[str, dict]:
             by_lag.setdefault((tag, ms), []).append(r)
     lag: dict = {}
     if by_lag:
-        lines += ["## Cable response lag sweep (0.8 mph, paper controller, seeds " +
+        lines += ["## Cable response lag sweep (0.8 mph, paper gains with CABLE_CONTROLLER, seeds " +
                   ", ".join(str(x) for x in CABLE_SWEEP_SEEDS) + ")", "",
                   "| T_c (ms) | lead compensator | RMS knee (runs without stop) | RMS hip | safety stops (seed: s) |",
                   "|---|---|---|---|---|"]
