@@ -336,6 +336,14 @@ def plots(out: Path, results: dict, summary: dict) -> list[str]:
     import matplotlib.pyplot as plt
 
     made = []
+
+    def save(fig, name: str) -> None:
+        path = out / name
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        made.append(str(path))
+
     for variant in (*VARIANTS, "cable"):
         f = out / "trials" / f"{variant}_0.8mph_s0.log.npz"
         if not f.exists():
@@ -355,11 +363,7 @@ def plots(out: Path, results: dict, summary: dict) -> list[str]:
         ax[0].legend(loc="upper right")
         ax[-1].set_xlabel("time (s)")
         fig.suptitle(f"Joint angles vs references, 0.8 mph, {variant}")
-        p = out / f"angles_{variant}.png"
-        fig.tight_layout()
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        made.append(str(p))
+        save(fig, f"angles_{variant}.png")
         fig, ax = plt.subplots(3, 1, figsize=(10, 7), sharex=True)
         names = ("L quadriceps", "L hamstrings", "R quadriceps", "R hamstrings")
         for i in range(4):
@@ -374,11 +378,7 @@ def plots(out: Path, results: dict, summary: dict) -> list[str]:
         ax[2].legend(loc="upper right", ncol=4)
         ax[2].set_xlabel("time (s)")
         fig.suptitle(f"Stimulation and motor commands, 0.8 mph, {variant}")
-        p = out / f"commands_{variant}.png"
-        fig.tight_layout()
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        made.append(str(p))
+        save(fig, f"commands_{variant}.png")
     if summary.get("cable_lag_sweep"):
         fig, ax = plt.subplots(figsize=(7, 4.5))
         for tag, pts in sorted(summary["cable_lag_sweep"].items()):
@@ -393,11 +393,7 @@ def plots(out: Path, results: dict, summary: dict) -> list[str]:
         ax.set_ylabel("RMS error (deg)")
         ax.legend(fontsize=8)
         ax.set_title("Cable topology: tracking error vs cable lag, 0.8 mph")
-        p = out / "cable_lag_sweep.png"
-        fig.tight_layout()
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        made.append(str(p))
+        save(fig, "cable_lag_sweep.png")
     if summary.get("sweep"):
         fig, ax = plt.subplots(figsize=(7, 4.5))
         for variant, pts in summary["sweep"].items():
@@ -411,11 +407,7 @@ def plots(out: Path, results: dict, summary: dict) -> list[str]:
         ax.set_ylabel("RMS error (deg)")
         ax.legend()
         ax.set_title("Tracking error vs muscle delay, 0.8 mph")
-        p = out / "error_vs_delay.png"
-        fig.tight_layout()
-        fig.savefig(p, dpi=110)
-        plt.close(fig)
-        made.append(str(p))
+        save(fig, "error_vs_delay.png")
     return made
 
 
