@@ -221,3 +221,15 @@ class LockstepGate:
         return ", ".join(f"{k} {v}" for k, v in sorted(self.late.items())) + \
             f" (last: {what} for the sample at {t:.3f} s, previous {t_prev if t_prev is None else round(t_prev, 3)}" \
             f", after {waited:.2f} s)"
+
+
+def offer_sample(gate: LockstepGate | None, item, t: float, now: float, tick, release, resend) -> None:
+    """A node's joint_states sample: without a gate (``input_sync: latest``) ``tick(item, t, None)`` at once; with
+    one, queue it and ``release()`` what is complete, or, for a re-sent sample (the stamp last ticked), ``resend()``
+    the answer already given, so that the node never ticks twice on one sample."""
+    if gate is None:
+        tick(item, t, None)
+    elif gate.push(item, t, now):
+        release()
+    elif gate.prev_stamp == t:
+        resend()

@@ -23,7 +23,7 @@ from exo_common.node_util import (
     run_node,
 )
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput
+from exo_common.sensor_io import LatestInput, offer_sample
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -102,11 +102,10 @@ class HapticRendererNode(Node):
 
     def _on_joint_states(self, msg: JointState) -> None:
         t = stamp_seconds(msg.header.stamp)
-        if self._gate is None:
-            self._tick(msg, t, None)
-        elif self._gate.push(msg, t, time.monotonic()):
-            self._release()
-        elif self._last_msg is not None and self._gate.prev_stamp == t:
+        offer_sample(self._gate, msg, t, time.monotonic(), self._tick, self._release, self._resend)
+
+    def _resend(self) -> None:
+        if self._last_msg is not None:
             self.pub.publish(self._last_msg)   # a re-sent sample: the same output again (heals a lost first one)
 
     def _tick(self, msg: JointState, t: float, t_prev: float | None) -> None:

@@ -32,7 +32,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from exo_common.node_util import COMMAND_QOS, ParameterError, declare, declare_input_sync
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput
+from exo_common.sensor_io import LatestInput, offer_sample
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
 
@@ -188,12 +188,11 @@ class ControllerNode(Node):
     # -- the tick ----------------------------------------------------------------------------------------------
     def _on_joint_states(self, msg: JointState) -> None:
         t = stamp_seconds(msg.header.stamp)
-        if self._gate is None:
-            self._tick(msg, t, None)
-        elif self._gate.push(msg, t, time.monotonic()):
-            self._release()
-        elif self._last_msg is not None and self._gate.prev_stamp == t:
-            self.pub.publish(self._last_msg)     # a re-sent sample: the same answer again, no second tick
+        offer_sample(self._gate, msg, t, time.monotonic(), self._tick, self._release, self._resend)
+
+    def _resend(self) -> None:
+        if self._last_msg is not None:
+            self.pub.publish(self._last_msg)   # a re-sent sample: the same answer again, no second tick
 
     def _tick(self, msg: JointState, t: float, t_prev: float | None) -> None:
         t0 = time.perf_counter()

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 from exo_common.node_util import SENSOR_QOS, ParameterError, declare, declare_input_sync, run_node
 from exo_common.samples import SensorSample
-from exo_common.sensor_io import LatestInput
+from exo_common.sensor_io import LatestInput, offer_sample
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import Imu, JointState
@@ -155,11 +155,10 @@ class EstimatorNode(Node):
         self._last_js = time.monotonic()
         self._got_js = True
         t = stamp_seconds(msg.header.stamp)
-        if self._gate is None:
-            self._tick(msg, t, None)
-        elif self._gate.push(msg, t, time.monotonic()):
-            self._release()
-        elif self._last_msg is not None and self._gate.prev_stamp == t:
+        offer_sample(self._gate, msg, t, time.monotonic(), self._tick, self._release, self._resend)
+
+    def _resend(self) -> None:
+        if self._last_msg is not None:
             self.pub.publish(self._last_msg)   # a re-sent sample: the same estimate again (heals a lost first one)
 
     def _tick(self, msg: JointState, t: float, t_prev: float | None) -> None:
