@@ -108,3 +108,26 @@ def test_lockstep_gate_waits_for_inputs_in_order_and_releases_late_ones():
     assert gate.pop(0.05, missing) == [("s1", 0.003, 0.0, False)]  # s2 waits for the estimate of s1, in order
     assert gate.pop(0.6, missing) == [("s2", 0.006, 0.003, True)]  # never came: released late, counted
     assert gate.late == {"interaction_torque": 1} and "interaction_torque 1" in gate.summary()
+
+
+def test_realtime_priority_zero_is_a_no_op_and_refusal_is_a_reason_not_an_error(monkeypatch):
+    import os
+
+    from exo_common.node_util import apply_realtime_priority
+
+    calls = []
+    monkeypatch.setattr(os, "sched_setscheduler", lambda *a: calls.append(a))
+    assert apply_realtime_priority(0) == "" and not calls
+
+    def refuse(*_a):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "sched_setscheduler", refuse)
+    why = apply_realtime_priority(50)
+    assert "not permitted" in why and "CAP_SYS_NICE" in why
+
+    monkeypatch.setattr(os, "sched_setscheduler", lambda *a: calls.append(a))
+    assert apply_realtime_priority(50) == ""
+    threads = {int(t) for t in os.listdir("/proc/self/task")}
+    assert {c[0] for c in calls} >= threads and all(c[1] == os.SCHED_FIFO and c[2].sched_priority == 50
+                                                    for c in calls)

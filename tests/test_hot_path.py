@@ -266,3 +266,45 @@ def test_hot_path_in_process_single_threaded_no_drive(domain_id):
         assert hot.nodes == [] and hot.executor is None
     finally:
         ctx.try_shutdown()
+
+
+def _fifo_permitted() -> bool:
+    import subprocess
+    import sys
+    probe = "import os; os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(1))"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+def _policies(pid: int) -> dict[int, tuple[int, int]]:
+    """{thread id: (rt_priority, policy)} of a process, from /proc/<pid>/task/<tid>/stat (fields 40 and 41)."""
+    out = {}
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue        # a thread that ended meanwhile
+        out[int(task.name)] = (int(fields[37]), int(fields[38]))
+    return out
+
+
+def test_hot_path_realtime_priority_puts_every_thread_under_fifo_or_warns(graph, graph_env):
+    """realtime_priority (as ros2_control's controller_manager): every thread of the process under SCHED_FIFO at
+    that priority where the machine permits it; elsewhere one warning, and the node runs on."""
+    import os
+    proc = graph.start("hot_path", [_exe(), "--ros-args", *_params_all("no_drive"), "-p", "controller:=no_drive",
+                                    "-p", "hot_path:realtime_priority:=10"], env=graph_env)
+    assert proc.wait_for_line("hot path ready", timeout=60.0), f"hot_path did not start: {proc.lines[-10:]}"
+    if _fifo_permitted():
+        assert any("realtime_priority 10: every thread of the process runs under SCHED_FIFO" in line
+                   for line in proc.lines), proc.lines[-10:]
+        pol = _policies(proc.pid)
+        assert len(pol) > 3 and all(p == (10, os.SCHED_FIFO) for p in pol.values()), pol
+    else:
+        assert any("realtime_priority 10: not permitted" in line for line in proc.lines), proc.lines[-10:]
+        time.sleep(0.5)
+        assert proc.alive()
+    assert proc.signal_step(0), "hot_path exited before SIGINT"
+    deadline = time.monotonic() + 10.0
+    while proc.alive() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.finish() == 0, proc.lines[-10:]

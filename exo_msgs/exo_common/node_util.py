@@ -7,6 +7,7 @@ value, destroy the node and shut rclpy down in ``finally``.
 from __future__ import annotations
 
 import gc
+import os
 import signal
 import sys
 from typing import Any, Callable
@@ -84,6 +85,53 @@ def make_executor(kind: str, context=None):
     raise ParameterError(f"parameter 'executor' = {kind!r}: must be one of {', '.join(EXECUTORS)}")
 
 
+#: description of the ``realtime_priority`` parameter of every node started by :func:`run_node` (and of hot_path)
+REALTIME_PRIORITY_DESCRIPTION = (
+    "SCHED_FIFO priority (1-99) for every thread of this process, as ros2_control's controller_manager does; 0 = "
+    "the normal scheduler. Needs CAP_SYS_NICE or an rtprio limit (/etc/security/limits.conf); without it the node "
+    "warns and runs on. Only for nodes that block between ticks (a FIFO thread that never sleeps starves the core)")
+
+
+def declare_realtime_priority(node: Node) -> int:
+    """The node's ``realtime_priority`` parameter (declared here unless the node declared it itself)."""
+    if node.has_parameter("realtime_priority"):
+        return int(node.get_parameter("realtime_priority").value)
+    return declare(node, "realtime_priority", 0, REALTIME_PRIORITY_DESCRIPTION, lo=0, hi=99, read_only=True)
+
+
+def apply_realtime_priority(priority: int) -> str:
+    """Put every thread of this process (DDS, executor and the main thread; threads started later inherit it) under
+    SCHED_FIFO at ``priority``. Returns '' on success (or for priority 0), else why not."""
+    if priority <= 0:
+        return ""
+    if not hasattr(os, "sched_setscheduler") or not os.path.isdir("/proc/self/task"):
+        return "SCHED_FIFO is not available on this system"
+    param = os.sched_param(int(priority))
+    try:
+        for tid in sorted(os.listdir("/proc/self/task")):
+            try:
+                os.sched_setscheduler(int(tid), os.SCHED_FIFO, param)
+            except ProcessLookupError:
+                continue        # a thread that ended meanwhile
+    except PermissionError:
+        return ("not permitted: needs CAP_SYS_NICE or an rtprio limit (e.g. '@realtime - rtprio 98' in "
+                "/etc/security/limits.conf)")
+    except OSError as exc:
+        return str(exc)
+    return ""
+
+
+def use_realtime_priority(node: Node, priority: int) -> None:
+    """Apply ``priority`` and say so in the node's log (a warning, not an error, when it is not permitted)."""
+    if priority <= 0:
+        return
+    why = apply_realtime_priority(priority)
+    if why:
+        node.get_logger().warning(f"realtime_priority {priority}: {why}; running on the normal scheduler")
+    else:
+        node.get_logger().info(f"realtime_priority {priority}: every thread of the process runs under SCHED_FIFO")
+
+
 class StopRequest:
     """SIGINT/SIGTERM only set a flag that the spin loop reads between rounds. rclpy's own handlers would raise
     KeyboardInterrupt inside whichever callback is running (the EventsExecutor then logs it as a callback failure)
@@ -126,8 +174,9 @@ def spin_until(executor, context, should_stop: Callable[[], bool] = lambda: Fals
 def run_node(factory: Callable[[], Node], args: list[str] | None = None, executor: str = "single_threaded") -> int:
     """Create the node, spin it until Ctrl-C/SIGTERM or until it shuts its context down, always clean up.
 
-    Every node started this way has a read-only parameter ``executor`` (``events`` | ``single_threaded``; the
-    default is the node's choice, ``executor``). Returns a process exit code: 0, or 2 for a bad parameter."""
+    Every node started this way has the read-only parameters ``executor`` (``events`` | ``single_threaded``; the
+    default is the node's choice, ``executor``) and ``realtime_priority`` (0 = normal scheduling). Returns a process
+    exit code: 0, or 2 for a bad parameter."""
     stop = StopRequest()
     rclpy.init(args=args if args is not None else sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     node = None
@@ -137,8 +186,10 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None, executo
         node = factory()
         kind = declare(node, "executor", executor, "executor this node spins on: events "
                        "(rclpy.experimental.EventsExecutor) or single_threaded", choices=EXECUTORS, read_only=True)
+        priority = declare_realtime_priority(node)
         ex = make_executor(kind, node.context)
         ex.add_node(node)
+        use_realtime_priority(node, priority)     # after the executor: its threads exist by now
         spin_until(ex, node.context, stop)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -47,10 +47,12 @@ from exo_common.node_util import (
     EXECUTORS,
     SPIN_TIMEOUT,
     ParameterError,
+    REALTIME_PRIORITY_DESCRIPTION,
     StopRequest,
     declare,
     make_executor,
     spin_until,
+    use_realtime_priority,
 )
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -102,6 +104,8 @@ class HotPathNode(Node):
                                      "inside the process, and each outside topic through one subscription "
                                      "(exo_control.nodes.intra_process); false: every node subscribes on DDS",
                                      read_only=True)
+        self.realtime_priority = declare(self, "realtime_priority", 0, REALTIME_PRIORITY_DESCRIPTION, lo=0, hi=99,
+                                         read_only=True)
 
 
 class HotPath:
@@ -122,6 +126,7 @@ class HotPath:
             self.executor = make_executor(self.host.executor_kind, context)
             for node in self.nodes[1:] + [self.host]:
                 self.executor.add_node(node)
+            use_realtime_priority(self.host, self.host.realtime_priority)
         except BaseException:
             self.close()
             raise
