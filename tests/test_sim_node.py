@@ -301,3 +301,60 @@ def test_bad_parameter_is_one_clear_error(graph, graph_env):
     assert _wait(lambda: proc.poll() is not None, 60.0)
     assert proc.finish() == 2
     assert any("human_mode" in ln and "[error]" in ln for ln in proc.lines), proc.lines[-5:]
+
+
+def test_free_running_simulator_refuses_realtime_priority(graph, graph_env):
+    proc = graph.start("sim_node", [_exe(), "--ros-args", "--params-file", PARAMS, "-p", "sim_time_mode:=true",
+                                    "-p", "realtime_priority:=10"], env=graph_env)
+    assert _wait(lambda: proc.poll() is not None, 60.0)
+    assert proc.finish() == 2
+    assert any("realtime_priority" in ln and "[error]" in ln and "free-running" in ln for ln in proc.lines), \
+        proc.lines[-5:]
+
+
+def test_wall_clock_answer_drives_the_next_step_and_counts_deadlines(graph, graph_env, domain_id, side):
+    """Wall-clock mode steps the plant as soon as the answer to a sample arrives and publishes the new sample at the
+    next tick: the torque applied in the step after sample k is the answer to sample k whenever it came in time,
+    else an older answer, never a newer one; the summary's missed deadlines are the missed ticks plus the late
+    answers."""
+    from exo_common.node_util import COMMAND_QOS, SENSOR_QOS
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
+
+    from exo_msgs.msg import JointTorqueCommand, SimGroundTruth
+
+    pub = side.node.create_publisher(JointTorqueCommand, "joint_torque_cmd", COMMAND_QOS)
+    sent: dict[int, float] = {}
+
+    def torque_for(ns: int) -> float:
+        return round(((ns // 1000) % 997) / 997.0 * 2.0, 6)    # 0..2 Nm, a different value per sample
+
+    def answer(msg):
+        ns = _ns(msg.header.stamp)
+        sent[ns] = torque_for(ns)
+        pub.publish(_cmd(["left_hip"], [sent[ns]], msg.header.stamp))
+
+    side.listen(SimGroundTruth, "sim/ground_truth", QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
+    side.listen(JointState, "joint_states", SENSOR_QOS, callback=answer)
+    proc = _start(graph, graph_env, "gait:=stand", "one_cycle_delay:=false", "command_timeout:=0.5",
+                  "diagnostics_rate:=5.0")
+    assert _wait(lambda: len(side.snapshot("sim/ground_truth")) > 700, 60.0), len(side.snapshot("sim/ground_truth"))
+    graph.stop_all()
+    assert proc.poll() == 0, proc.lines[-10:]
+    truths = side.snapshot("sim/ground_truth")
+    stamps = [_ns(m.header.stamp) for m in truths]
+    assert stamps == sorted(stamps)
+    answered_in_time = older = 0
+    for prev, m in zip(stamps[200:], truths[201:]):      # after start-up
+        applied = round(float(m.motor_torque[0]), 6)
+        if prev in sent and applied == sent[prev]:
+            answered_in_time += 1
+            continue
+        # not the answer to the sample it follows: an answer to an earlier sample (or none yet), never a later one
+        earlier = [v for k, v in sent.items() if k < prev]
+        assert applied in earlier or applied == 0.0, (prev, applied, sent.get(prev))
+        older += 1
+    assert answered_in_time >= 0.5 * (answered_in_time + older), (answered_in_time, older)
+    s = _summary(proc)
+    assert int(s["deadline_missed"]) == int(s["missed_ticks"]) + int(s["late_answers"]), s
+    assert int(s["counted_ticks"]) > 500

@@ -15,8 +15,11 @@ LastHop); this node converts messages, declares parameters and times the loop:
   for up to ``start_wait`` s (DDS discovery), so a controller started with the simulator misses nothing.
 
 In both modes a "missed tick" is a tick stepped before any command stamped with the previous sample had arrived
-(counted from the first command on); the sample -> command latency is measured in wall time. Both go to the
-diagnostics and to the summary line printed at exit (``sim_node summary: key=value ...``).
+(counted from the first command on); the sample -> command latency is measured in wall time. In wall-clock mode a
+"missed deadline" is a missed tick or an answer that arrived after the SCHEDULED time of the next tick (a late
+simulator tick does not hide a late answer). All go to the diagnostics and to the summary line printed at exit
+(``sim_node summary: key=value ...``). In wall-clock mode the plant is stepped as soon as the answer to the current
+sample arrives, and the new sample is published at the tick itself, so the controllers get the whole period.
 """
 
 from __future__ import annotations
@@ -30,7 +33,14 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from exo_common.joints import JOINT_NAMES
-from exo_common.node_util import COMMAND_QOS, SENSOR_QOS, ParameterError, declare, run_node
+from exo_common.node_util import (
+    COMMAND_QOS,
+    REALTIME_PRIORITY_DESCRIPTION,
+    SENSOR_QOS,
+    ParameterError,
+    declare,
+    run_node,
+)
 from exo_common.sensor_io import pitch_quaternion
 from geometry_msgs.msg import WrenchStamped
 from rclpy.clock import Clock, ClockType
@@ -70,6 +80,7 @@ class TimingStats:
         self.counted = 0            # ticks since the first command
         self.missed = 0
         self.late = 0               # commands for an older sample than the latest
+        self.late_answers = 0       # wall-clock mode: answered, but after the scheduled time of the next tick
         self.latency = deque(maxlen=keep)
         self.armed = False
 
@@ -78,6 +89,8 @@ class TimingStats:
         return {
             "ticks": self.ticks, "counted_ticks": self.counted, "missed_ticks": self.missed,
             "missed_share": self.missed / self.counted if self.counted else 0.0, "late_commands": self.late,
+            "late_answers": self.late_answers, "deadline_missed": self.missed + self.late_answers,
+            "deadline_missed_share": (self.missed + self.late_answers) / self.counted if self.counted else 0.0,
             "latency_median_ms": float(np.median(lat)) if lat.size else math.nan,
             "latency_p99_ms": float(np.percentile(lat, 99)) if lat.size else math.nan,
             "latency_max_ms": float(lat.max()) if lat.size else math.nan,
@@ -85,8 +98,8 @@ class TimingStats:
 
 
 class SimNode(Node):
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, **kwargs) -> None:
+        super().__init__(NODE_NAME, **kwargs)
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         # --- plant parameters: every SimConfig field, with its description and range ---------------------------
         values = {}
@@ -158,6 +171,10 @@ class SimNode(Node):
                 raise ParameterError(f"parameter '{name}' = {v}: needs 4 positive values (joint order)")
         if self.lockstep and not self.sim_time_mode:
             raise ParameterError("parameter 'lockstep' needs sim_time_mode: true (wall-clock mode cannot wait)")
+        realtime = d("realtime_priority", 0, REALTIME_PRIORITY_DESCRIPTION, lo=0, hi=99, read_only=True)
+        if realtime and self.sim_time_mode and not self.lockstep:
+            raise ParameterError("parameter 'realtime_priority' needs wall-clock mode or lockstep: the free-running "
+                                 "simulator never sleeps, and under SCHED_FIFO it would starve its core")
         try:
             if muscle_file:
                 values["muscle"] = _muscle_dict(muscle_file)
@@ -211,6 +228,8 @@ class SimNode(Node):
         self._next_progress = self.progress_period
         self._n_ticks = int(round(self.duration / self.dt)) if self.duration > 0.0 else 0
         self._msgs = self._make_messages()
+        self._deadline = math.inf           # wall-clock mode: scheduled time of the next tick (monotonic)
+        self._next = None                   # wall-clock mode: the next sample, stepped as soon as the answer came
         if not self.sim_time_mode:
             self.sample_ns = self.get_clock().now().nanoseconds
         self.create_timer(1.0 / diag_rate, self._publish_diagnostics, clock=self._steady)
@@ -287,6 +306,7 @@ class SimNode(Node):
                 self._kick.reset()
         else:
             self._tick_timer = self.create_timer(self.dt, self._advance_wall)
+            self._wall_ref = time.monotonic()      # the timer's grid starts now: tick k is due at _wall_ref + k dt
 
     # --- parameters -----------------------------------------------------------------------------------------------
     def _coerce_override(self, name: str, default) -> None:
@@ -422,7 +442,8 @@ class SimNode(Node):
         timing = DiagnosticStatus(name="sim_node: timing", hardware_id="exo_sim")
         fig = self._figures()
         timing.level = DiagnosticStatus.OK if fig["missed_ticks"] == 0 else DiagnosticStatus.WARN
-        timing.message = (f"{fig['missed_ticks']} missed of {fig['counted_ticks']} ticks, latency median "
+        timing.message = (f"{fig['missed_ticks']} missed of {fig['counted_ticks']} ticks ({fig['deadline_missed']} "
+                          f"deadlines), latency median "
                           f"{fig['latency_median_ms']:.2f} ms, {fig['real_time_factor']:.2f}x real time")
         timing.values = [KeyValue(key=k, value=_fmt(v)) for k, v in fig.items()]
         plant = DiagnosticStatus(name="sim_node: plant", hardware_id="exo_sim")
@@ -467,9 +488,14 @@ class SimNode(Node):
             if not self._answered:
                 self._answered = True
                 st.armed = True
+                now = time.monotonic()
                 sent = self._published_at.get(ns)
                 if sent is not None:
-                    st.latency.append(time.monotonic() - sent)
+                    st.latency.append(now - sent)
+                if now > self._deadline:
+                    st.late_answers += 1
+                if not self.sim_time_mode and not self._finished:
+                    self._next = self._step()   # step now: the sample goes out on time at the next tick
                 if self.lockstep and not self._finished and getattr(self, "_hold", None) is None:
                     self._timeout_timer.cancel()
                     self._advance()      # (an answer during the hold at t = 0 is kept: _start steps on it)
@@ -568,11 +594,9 @@ class SimNode(Node):
             st.counted += 1
             if not self._answered:
                 st.missed += 1
-        now = self._now()
-        dec = self.hop.decide(self.sample.qd, now)
-        stim, self._stim_why = self.hop.stim_decide(now)
-        self._decision = dec
-        self.sample = self.sim.step(dec.torque, stim)
+        # wall-clock mode: the plant was stepped when the answer came, so the sample goes out at the tick itself
+        nxt, self._next = self._next, None
+        self.sample, self._decision, self._stim_why = nxt if nxt is not None else self._step()
         st.ticks += 1
         self.k += 1
         if self.sim_time_mode:
@@ -581,6 +605,8 @@ class SimNode(Node):
             self.sample_ns = self.get_clock().now().nanoseconds
         self._answered = False
         self._timed_out = False
+        if not self.sim_time_mode:
+            self._deadline = self._wall_ref + self.sim.t + self.dt
         self._publish_sample()
         if self.sim.fallen and not self._fall_logged:
             self._fall_logged = True
@@ -596,6 +622,16 @@ class SimNode(Node):
             self._publish_diagnostics()
             self.get_logger().info(f"duration {self.duration:g} s reached: exiting")
             self.context.try_shutdown()
+
+    def _step(self):
+        """The plant's next sample under the last hop's decision on the latest command: (sample, decision, why the
+        stimulation is off). In wall-clock mode this runs when the answer to the current sample arrives (the
+        command, and a stop or e-stop received before then, act on the step as they would at the tick; one that
+        arrives after it acts one step later), else at the tick."""
+        now = self._now()
+        dec = self.hop.decide(self.sample.qd, now)
+        stim, why = self.hop.stim_decide(now)
+        return self.sim.step(dec.torque, stim), dec, why
 
     def _timeout_timer_exists(self) -> bool:
         return self.sim_time_mode and self.lockstep
