@@ -5,6 +5,7 @@
 #   composed:=true   the four in ONE process, exo_control hot_path, on one executor (same node names, params, topics)
 #   launch exo_config sim_graph.launch.yaml bag:=results/bags/g1 [composed:=true] [controller:=wecc] [duration:=60]
 #   launch exo_config sim_graph_1khz.launch.yaml bag:=...        (the same graph at 1 kHz)
+# The simulator and the hot-path nodes run under SCHED_FIFO (realtime_priority, default 50) where permitted.
 # The simulator counts missed control ticks and the sample -> command latency (diagnostics "sim_node: timing" and
 # its exit summary line). It exits after `duration` simulated (= wall) seconds (0: run until Ctrl-C); on_exit:
 # shutdown then stops the graph and the recorder closes the bag.
@@ -20,6 +21,7 @@ launch:
   - arg: {name: duration, default: "0.0", description: "wall seconds the simulator runs, then the graph stops (0: until Ctrl-C)"}
   - arg: {name: seed, default: "1", description: "simulator seed"}
   - arg: {name: sim_executor, default: "events", description: "sim_node's executor (its executor parameter): events | single_threaded"}
+  - arg: {name: realtime_priority, default: "50", description: "SCHED_FIFO priority of the simulator and the hot-path nodes (as ros2_control's controller_manager; 0: normal scheduler; without CAP_SYS_NICE the nodes warn and run on); the recorder stays on the normal scheduler"}
   - arg: {name: record_topics, default: "[joint_states, imu, foot_force/left, foot_force/right, gait_state, interaction_torque, interaction_torque_desired, joint_torque_cmd, sim/ground_truth, diagnostics]",
           description: "topics the recorder writes"}
   - node:
@@ -30,6 +32,7 @@ launch:
       param:
         - {from: "$(find-pkg-share exo_config)/params/sim.yaml"}
         - {name: executor, value: "$(var sim_executor)"}
+        - {name: realtime_priority, value: "$(var realtime_priority)"}
         - {name: truth_subscribers, value: 1}   # start once the recorder listens: the bag has the whole trial
         - {name: control_rate, value: "$(var rate)"}
         - {name: duration, value: "$(var duration)"}
@@ -52,6 +55,7 @@ launch:
         # (-p node:name:=value in ros_args would come BEFORE the files, and the last value on the command line wins)
         - {name: controller, value: "$(var controller)"}
         - {name: executor, value: "$(var executor)"}
+        - {name: realtime_priority, value: "$(var realtime_priority)"}
         - {name: dt, value: "$(var dt)"}
   # --- separate processes ---------------------------------------------------------------------------------------
   - node:
@@ -62,6 +66,7 @@ launch:
       param:
         - {from: "$(find-pkg-share exo_config)/params/gait_state.yaml"}
         - {name: executor, value: "$(var executor)"}
+        - {name: realtime_priority, value: "$(var realtime_priority)"}
   - node:
       unless: "$(var composed)"
       pkg: exo_estimation
@@ -70,6 +75,7 @@ launch:
       param:
         - {from: "$(find-pkg-share exo_config)/params/$(var estimator_params)"}
         - {name: executor, value: "$(var executor)"}
+        - {name: realtime_priority, value: "$(var realtime_priority)"}
   - node:
       unless: "$(var composed)"
       pkg: exo_control
@@ -79,6 +85,7 @@ launch:
         - {from: "$(find-pkg-share exo_config)/params/$(var renderer_params)"}
         - {name: dt, value: "$(var dt)"}
         - {name: executor, value: "$(var executor)"}
+        - {name: realtime_priority, value: "$(var realtime_priority)"}
   - node:
       unless: "$(var composed)"
       pkg: exo_control
@@ -88,6 +95,7 @@ launch:
         - {from: "$(find-pkg-share exo_config)/params/$(var controller).yaml"}
         - {name: dt, value: "$(var dt)"}
         - {name: executor, value: "$(var executor)"}
+        - {name: realtime_priority, value: "$(var realtime_priority)"}
   - node:
       pkg: exo_tools
       exec: record

@@ -11,6 +11,7 @@ launch:
   - arg: {name: duration, default: "0.0", description: "wall seconds the simulator runs (0: until Ctrl-C)"}
   - arg: {name: seed, default: "1", description: "simulator seed"}
   - arg: {name: sim_executor, default: "events", description: "sim_node's executor: events | single_threaded"}
+  - arg: {name: realtime_priority, default: "50", description: "SCHED_FIFO priority of the simulator and the hot-path nodes (0: normal scheduler)"}
   - arg: {name: record_topics, default: "[joint_states, imu, foot_force/left, foot_force/right, gait_state, interaction_torque, interaction_torque_desired, joint_torque_cmd, sim/ground_truth, diagnostics]",
           description: "topics the recorder writes"}
   - include:
@@ -27,4 +28,5 @@ launch:
         - {name: duration, value: "$(var duration)"}
         - {name: seed, value: "$(var seed)"}
         - {name: sim_executor, value: "$(var sim_executor)"}
+        - {name: realtime_priority, value: "$(var realtime_priority)"}
         - {name: record_topics, value: "$(var record_topics)"}

@@ -48,21 +48,26 @@ TIMING = "sim_node: timing"
 
 
 # ------------------------------------------------------------------------------------------------ ping / echo roles
-def _init_rclpy(name: str):
+def _init_rclpy(name: str, realtime_priority: int = 0):
     import rclpy
+    from exo_common.node_util import apply_realtime_priority
     from rclpy.node import Node
 
     rclpy.init(args=[sys.argv[0]])
-    return rclpy, Node(name)
+    node = Node(name)
+    why = apply_realtime_priority(realtime_priority)   # as the graph's nodes, so the two compare
+    if why:
+        print(f"[{name}] realtime_priority {realtime_priority}: {why}", flush=True)
+    return rclpy, node
 
 
-def role_echo() -> int:
+def role_echo(realtime_priority: int = 0) -> int:
     """Republish every bench/ping JointState on bench/pong (best effort, depth 1) until SIGINT/SIGTERM."""
     from exo_common.node_util import SENSOR_QOS
     from rclpy.executors import ExternalShutdownException
     from sensor_msgs.msg import JointState
 
-    rclpy, node = _init_rclpy("bench_echo")
+    rclpy, node = _init_rclpy("bench_echo", realtime_priority)
     pub = node.create_publisher(JointState, "bench/pong", SENSOR_QOS)
     node.create_subscription(JointState, "bench/ping", pub.publish, SENSOR_QOS)
     print("echo ready", flush=True)
@@ -76,7 +81,7 @@ def role_echo() -> int:
     return 0
 
 
-def role_ping(rate: float, duration: float) -> int:
+def role_ping(rate: float, duration: float, realtime_priority: int = 0) -> int:
     """Publish JointState (4 joints) on bench/ping at ``rate`` for ``duration`` s, time each bench/pong; print one
     JSON line with the figures (the stamp carries the sequence number)."""
     import numpy as np
@@ -84,7 +89,7 @@ def role_ping(rate: float, duration: float) -> int:
     from exo_common.node_util import SENSOR_QOS
     from sensor_msgs.msg import JointState
 
-    rclpy, node = _init_rclpy("bench_ping")
+    rclpy, node = _init_rclpy("bench_ping", realtime_priority)
     sent: dict[int, int] = {}
     rtt: list[int] = []
 
@@ -144,11 +149,15 @@ class GraphResult:
     setup: str
     controller: str
     executor: str
+    realtime_priority: int = 0
+    scheduling: str = ""            # what the nodes' logs say they got: "SCHED_FIFO 50" or "normal"
     ok: bool = False
     error: str = ""
     window_s: float = 0.0
     window_ticks: int = 0
     window_missed: int = 0
+    window_deadline_missed: int = -1    # missed ticks + answers after the scheduled next tick (-1: not reported)
+    steal_share: float = math.nan       # CPU time the hypervisor took from this machine's cores over the window
     total_ticks: int = 0            # from the first command on (start-up included)
     total_missed: int = 0
     late_commands: int = 0
@@ -175,6 +184,11 @@ class GraphResult:
     @property
     def missed_share(self) -> float:
         return self.window_missed / self.window_ticks if self.window_ticks else math.nan
+
+    @property
+    def deadline_missed_share(self) -> float:
+        return self.window_deadline_missed / self.window_ticks if self.window_ticks and \
+            self.window_deadline_missed >= 0 else math.nan
 
     @property
     def answered_share(self) -> float:
@@ -263,6 +277,17 @@ def _summary(lines: list[str]) -> dict[str, str]:
     return {}
 
 
+def _cpu_times() -> tuple[int, int]:
+    """(steal, total) jiffies of all cores, from /proc/stat (steal: time a virtual machine's cores waited for the
+    host; it shows how much a shared host takes, which no setting inside the machine changes)."""
+    try:
+        with open("/proc/stat", encoding="ascii") as fh:
+            v = [int(x) for x in fh.readline().split()[1:]]
+    except (OSError, ValueError):
+        return 0, 0
+    return (v[7] if len(v) > 7 else 0), sum(v[:8])
+
+
 def _children_cpu(pid: int) -> dict[str, float]:
     """CPU seconds (user + system) of each child process of ``pid`` (the launch runner's nodes), by executable."""
     tck = os.sysconf("SC_CLK_TCK")
@@ -310,15 +335,17 @@ def _launch_exe() -> Path:
 def run_graph(rate: float, setup: str, args, out: Path, progress) -> GraphResult:
     from exo_tools.core.procs import ProcessGroup, ros_env, unique_domain_id
 
-    res = GraphResult(rate, setup, args.controller, args.executor if setup == "composed" else "per process")
+    res = GraphResult(rate, setup, args.controller, args.executor if setup != "separate" else "per process",
+                      args.realtime_priority)
     tag = f"{int(round(rate))}hz_{setup}"
     gdir = out / tag
     gdir.mkdir(parents=True, exist_ok=True)
     bag = gdir / "bag"
     res.bag = str(bag)
     launch_file = "sim_graph_1khz.launch.yaml" if rate > 999 else "sim_graph.launch.yaml"
-    cmd = [_launch_exe(), "exo_config", launch_file, f"bag:={bag}", f"composed:={str(setup == 'composed').lower()}",
-           f"controller:={args.controller}", f"executor:={args.executor}", f"sim_executor:={args.sim_executor}"]
+    cmd = [_launch_exe(), "exo_config", launch_file, f"bag:={bag}", f"composed:={str(setup != 'separate').lower()}",
+           f"controller:={args.controller}", f"executor:={args.executor}", f"sim_executor:={args.sim_executor}",
+           f"realtime_priority:={args.realtime_priority}"]
     if rate <= 999:
         cmd += [f"rate:={rate}", f"dt:={1.0 / rate if abs(rate - 333.33) > 0.5 else 0.003}"]
     domain = unique_domain_id()
@@ -353,9 +380,9 @@ def run_graph(rate: float, setup: str, args, out: Path, progress) -> GraphResult
         while time.monotonic() < t_b + 1.0 and runner.alive():
             time.sleep(0.1)
             if cpu_a is None and time.monotonic() >= t_a:
-                cpu_a = (watch.timing(), _children_cpu(runner.pid))
+                cpu_a = (watch.timing(), _children_cpu(runner.pid), _cpu_times())
             if cpu_b is None and time.monotonic() >= t_b:
-                cpu_b = (watch.timing(), _children_cpu(runner.pid))
+                cpu_b = (watch.timing(), _children_cpu(runner.pid), _cpu_times())
             if time.monotonic() >= next_report:
                 next_report += args.progress
                 tm = watch.timing()
@@ -378,6 +405,10 @@ def run_graph(rate: float, setup: str, args, out: Path, progress) -> GraphResult
         res.window_s = b[0] - a[0]
         res.window_ticks = int(_num(b[1], "counted_ticks") - _num(a[1], "counted_ticks"))
         res.window_missed = int(_num(b[1], "missed_ticks") - _num(a[1], "missed_ticks"))
+        if "deadline_missed" in b[1] and "deadline_missed" in a[1]:
+            res.window_deadline_missed = int(_num(b[1], "deadline_missed") - _num(a[1], "deadline_missed"))
+        if cpu_a is not None and cpu_b is not None and cpu_b[2][1] > cpu_a[2][1]:
+            res.steal_share = (cpu_b[2][0] - cpu_a[2][0]) / (cpu_b[2][1] - cpu_a[2][1])
         if cpu_a is not None and cpu_b is not None and cpu_a[0] is not None and cpu_b[0] is not None:
             ticks = _num(cpu_b[0][1], "ticks") - _num(cpu_a[0][1], "ticks")
             if ticks > 0:
@@ -408,6 +439,9 @@ def run_graph(rate: float, setup: str, args, out: Path, progress) -> GraphResult
             watch.close()
         lines = group.procs[0].lines if group.procs else []
         (gdir / "launch.log").write_text("\n".join(lines) + "\n", encoding="utf-8")
+        res.scheduling = _scheduling(lines, args.realtime_priority)
+        if res.realtime_priority and res.scheduling != f"SCHED_FIFO {res.realtime_priority}":
+            res.notes.append(f"realtime_priority {res.realtime_priority} asked, the nodes got: {res.scheduling}")
         summary = _summary(lines)
         if summary:   # the exit summary covers the whole run from the first command: prefer its totals
             res.total_ticks = int(_num(summary, "counted_ticks")) if "counted_ticks" in summary else res.total_ticks
@@ -427,7 +461,18 @@ def run_graph(rate: float, setup: str, args, out: Path, progress) -> GraphResult
             res.bag = ""
 
 
-def run_rtt(rate: float, duration: float, progress) -> dict:
+def _scheduling(lines: list[str], priority: int) -> str:
+    """What the real-time nodes of the graph report about their scheduling (exo_common.node_util)."""
+    if priority <= 0:
+        return "normal"
+    got = sum("runs under SCHED_FIFO" in line for line in lines)
+    refused = sum("running on the normal scheduler" in line for line in lines)
+    if got and not refused:
+        return f"SCHED_FIFO {priority}"
+    return f"normal ({refused} node(s) not permitted)" if refused else "unknown (no scheduling line in the log)"
+
+
+def run_rtt(rate: float, duration: float, progress, realtime_priority: int = 0) -> dict:
     from exo_tools.core.procs import ProcessGroup, ros_env, unique_domain_id
 
     domain = unique_domain_id()
@@ -435,11 +480,12 @@ def run_rtt(rate: float, duration: float, progress) -> dict:
     me = [sys.executable, str(Path(__file__).resolve())]
     progress(f"rclpy round trip at {rate:g} Hz for {duration:.0f} s (ROS_DOMAIN_ID {domain})")
     with ProcessGroup(out=None) as group:
-        echo = group.start("echo", me + ["--role", "echo"], env=env, out=None)
+        rt = ["--realtime-priority", str(realtime_priority)]
+        echo = group.start("echo", me + ["--role", "echo"] + rt, env=env, out=None)
         if not echo.wait_for_line("echo ready", timeout=60.0):
             return {"error": "echo did not start", "rate": rate}
-        ping = group.start("ping", me + ["--role", "ping", "--rate", str(rate), "--ping-duration", str(duration)],
-                           env=env, out=None)
+        ping = group.start("ping", me + ["--role", "ping", "--rate", str(rate), "--ping-duration", str(duration)]
+                           + rt, env=env, out=None)
         deadline = time.monotonic() + duration + 60.0
         while ping.alive() and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -448,6 +494,7 @@ def run_rtt(rate: float, duration: float, progress) -> dict:
             if line.startswith("PING_RESULT "):
                 out = json.loads(line.split(" ", 1)[1])
                 out["rate"] = rate
+                out["realtime_priority"] = realtime_priority
                 return out
         return {"error": "ping gave no result: " + " | ".join(ping.lines[-3:]), "rate": rate}
 
@@ -458,21 +505,24 @@ def _f(v: float, fmt: str = ".2f") -> str:
 
 
 def table(results: list[GraphResult], rtts: list[dict]) -> str:
-    head = ("| rate | set-up | window | ticks | missed | missed % | latency median / p99 / max (ms) | answered % | "
-            "controller compute median / p99 (us) | CPU per tick, all nodes (ms) | sim real-time factor | load |")
-    rows = [head, "|" + "---|" * 12]
+    head = ("| rate | set-up | window | ticks | missed | missed % | missed deadlines % | latency median / p99 / max "
+            "(ms) | answered % | controller compute median / p99 (us) | CPU per tick, all nodes (ms) | sim real-time "
+            "factor | load | host steal % |")
+    rows = [head, "|" + "---|" * 14]
     for r in results:
         setup = "separate processes" if r.setup == "separate" else f"composed hot_path ({r.executor})"
+        setup += f", {r.scheduling or 'normal'}"
         if not r.ok:
-            rows.append(f"| {r.rate:g} Hz | {setup} | failed: {r.error} |" + " |" * 9)
+            rows.append(f"| {r.rate:g} Hz | {setup} | failed: {r.error} |" + " |" * 11)
             continue
         rows.append(
             f"| {r.rate:g} Hz | {setup} | {r.window_s:.0f} s | {r.window_ticks} | {r.window_missed} | "
-            f"{_f(100 * r.missed_share, '.3f')} | {_f(r.latency_median_ms)} / {_f(r.latency_p99_ms)} / "
+            f"{_f(100 * r.missed_share, '.3f')} | {_f(100 * r.deadline_missed_share, '.3f')} | "
+            f"{_f(r.latency_median_ms)} / {_f(r.latency_p99_ms)} / "
             f"{_f(r.latency_max_ms)} | {_f(100 * r.answered_share, '.2f')} | "
             f"{_f(r.controller_compute_us_median, '.0f')} / {_f(r.controller_compute_us_p99, '.0f')} | "
             f"{_f(r.cpu_ms_per_tick_total, '.2f')} | {_f(r.real_time_factor, '.3f')} | "
-            f"{_f(r.load_before, '.1f')}-{_f(r.load_after, '.1f')} |")
+            f"{_f(r.load_before, '.1f')}-{_f(r.load_after, '.1f')} | {_f(100 * r.steal_share, '.1f')} |")
     rows.append("")
     rows.append("| rate | raw rclpy round trip (ping/echo processes) | sent | answered % | median / p99 / max (us) |")
     rows.append("|---|---|---|---|---|")
@@ -481,7 +531,8 @@ def table(results: list[GraphResult], rtts: list[dict]) -> str:
             rows.append(f"| {t['rate']:g} Hz | failed: {t['error']} | | | |")
             continue
         share = 100.0 * t["received"] / t["sent"] if t["sent"] else math.nan
-        rows.append(f"| {t['rate']:g} Hz | JointState, best effort, depth 1 | {t['sent']} | {_f(share)} | "
+        sched = f"SCHED_FIFO {t['realtime_priority']}" if t.get("realtime_priority") else "normal"
+        rows.append(f"| {t['rate']:g} Hz | JointState, best effort, depth 1, {sched} | {t['sent']} | {_f(share)} | "
                     f"{_f(t['rtt_median_us'], '.0f')} / {_f(t['rtt_p99_us'], '.0f')} / {_f(t['rtt_max_us'], '.0f')} |")
     return "\n".join(rows)
 
@@ -492,7 +543,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=60.0, help="measuring window per graph [s] (default 60)")
     ap.add_argument("--warmup", type=float, default=5.0, help="s after the first command before the window")
     ap.add_argument("--rates", default="333.33,1000", help="comma list of control rates [Hz]: 333.33, 500, 1000")
-    ap.add_argument("--setups", default="separate,composed", help="comma list: separate, composed")
+    ap.add_argument("--setups", default="separate,composed",
+                    help="comma list: separate (every node its own process), composed (hot_path)")
     ap.add_argument("--controller", default="wecc", choices=("wecc", "simplified", "no_drive"))
     ap.add_argument("--executor", default="events", choices=("events", "single_threaded"),
                     help="executor of the hot-path nodes (composed or separate)")
@@ -501,6 +553,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rtt-duration", type=float, default=None, help="ping/echo time per rate [s] (default: "
                     "min(duration, 20))")
     ap.add_argument("--no-rtt", action="store_true", help="skip the ping/echo round trip")
+    ap.add_argument("--realtime-priority", type=int, default=50,
+                    help="SCHED_FIFO priority of the simulator and the hot-path nodes, and of ping/echo (launch arg "
+                         "realtime_priority; 0: the normal scheduler; default 50)")
     ap.add_argument("--start-timeout", type=float, default=120.0, help="s to wait for the first command")
     ap.add_argument("--progress", type=float, default=5.0, help="s between progress lines")
     ap.add_argument("--out", type=Path, default=None, help="result folder (default results/bench_graph/<time>)")
@@ -510,9 +565,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ping-duration", type=float, default=10.0, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.role == "echo":
-        return role_echo()
+        return role_echo(args.realtime_priority)
     if args.role == "ping":
-        return role_ping(args.rate, args.ping_duration)
+        return role_ping(args.rate, args.ping_duration, args.realtime_priority)
 
     try:
         rates = [RATES.get(r.strip(), None) or float(r) for r in args.rates.split(",") if r.strip()]
@@ -524,6 +579,8 @@ def main(argv: list[str] | None = None) -> int:
         ap.error(f"--setups: unknown {bad}; use separate and/or composed")
     if any(not any(abs(r - c) < 0.5 for c in (333.33, 500.0, 1000.0)) for r in rates):
         ap.error(f"--rates: the simulator runs at 333.33, 500 or 1000 Hz, got {rates}")
+    if not 0 <= args.realtime_priority <= 99:
+        ap.error("--realtime-priority must be 0-99")
     if args.duration <= 0 or args.warmup < 0:
         ap.error("--duration must be > 0 and --warmup >= 0")
     rtt_duration = args.rtt_duration if args.rtt_duration is not None else min(args.duration, 20.0)
@@ -560,7 +617,7 @@ def main(argv: list[str] | None = None) -> int:
         for rate in rates:
             if not args.no_rtt:
                 step[0] += 1
-                rtts.append(run_rtt(rate, rtt_duration, progress))
+                rtts.append(run_rtt(rate, rtt_duration, progress, args.realtime_priority))
             for setup in setups:
                 step[0] += 1
                 r = run_graph(rate, setup, args, out, progress)
@@ -573,7 +630,8 @@ def main(argv: list[str] | None = None) -> int:
         print("[bench_graph] interrupted: reporting what is done", flush=True)
     doc = {"args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
            "cores": cores, "uname": " ".join(os.uname()),
-           "graphs": [dict(asdict(r), missed_share=r.missed_share, answered_share=r.answered_share) for r in results],
+           "graphs": [dict(asdict(r), missed_share=r.missed_share, deadline_missed_share=r.deadline_missed_share,
+                           answered_share=r.answered_share) for r in results],
            "rtt": rtts}
     (out / "results.json").write_text(json.dumps(doc, indent=2, default=str), encoding="utf-8")
     text = table(results, rtts)
