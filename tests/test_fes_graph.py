@@ -189,7 +189,8 @@ def test_stale_sensors_watchdog_stops(fes_graph):
     t_stop = time.monotonic()
     assert probe.wait_for(lambda: _is_safe(probe.last_stim()), 2.0), "no stop after the sensors went quiet"
     assert time.monotonic() - t_stop < 1.0
-    assert "stale" in probe.reasons()
+    # the reason comes on safety_state, a topic of its own: it may arrive just after the stimulation stop
+    assert probe.wait_for(lambda: "stale" in probe.reasons(), 1.0), probe.reasons()
 
 
 @pytest.mark.parametrize("q_deg, needle", [((None, None, None, 15.0), "joint-angle limit"),
@@ -201,7 +202,7 @@ def test_joint_limit_and_non_finite_stop(fes_graph, q_deg, needle):
     assert probe.wait_for(lambda: _is_safe(probe.last_stim()), 1.0)
     probe.feed(0.2)
     assert _is_safe(probe.last_stim()), "not latched"
-    assert needle in probe.reasons()
+    assert probe.wait_for(lambda: needle in probe.reasons(), 1.0), probe.reasons()
 
 
 def test_tracking_error_runaway_stops(fes_graph):
@@ -209,7 +210,7 @@ def test_tracking_error_runaway_stops(fes_graph):
     _running(probe)
     probe.feed(1.5, (-30.0, None, None, None))  # left hip held far from its reference (> 30 deg most of the cycle)
     assert probe.wait_for(lambda: _is_safe(probe.last_stim()), 1.0)
-    assert "tracking-error" in probe.reasons()
+    assert probe.wait_for(lambda: "tracking-error" in probe.reasons(), 1.0), probe.reasons()
 
 
 def test_allocator_output_layer_enforces_limits_whatever_the_command(graph, graph_env, domain_id):
