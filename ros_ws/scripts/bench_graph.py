@@ -17,7 +17,11 @@ What is measured, and by whom:
   simulator steps past it before any command stamped with the previous sample has arrived, i.e. the command computed
   from sample k did not reach the simulator within one control period. Counted over a window that starts
   ``--warmup`` s after the first command (the difference of the simulator's cumulative counters between two of its
-  diagnostics), and also from the first command on (start-up included).
+  diagnostics), and also from the first command on (start-up included). Missed deadlines: missed ticks plus answers
+  that came after the scheduled time of the next tick.
+- scheduling: the simulator and the hot-path nodes run with ``realtime_priority`` ``--realtime-priority`` (SCHED_FIFO,
+  default 50; 0 = the normal scheduler), and so do ping/echo; the table says what the nodes reported they got.
+- host steal: the share of the machine's CPU time the hypervisor gave elsewhere over the window (/proc/stat).
 - latency: sample publication -> command arrival at the simulator, wall time (median, p99; the simulator keeps the
   last 20000 samples).
 - answered: commands per sample, from the recorded bag (joint_states stamps against joint_torque_cmd stamps in the
