@@ -45,9 +45,9 @@ from typing import Any, Callable
 import rclpy
 from exo_common.node_util import (
     EXECUTORS,
+    REALTIME_PRIORITY_DESCRIPTION,
     SPIN_TIMEOUT,
     ParameterError,
-    REALTIME_PRIORITY_DESCRIPTION,
     StopRequest,
     declare,
     make_executor,
