@@ -45,11 +45,11 @@ from typing import Any, Callable
 import rclpy
 from exo_common.node_util import (
     EXECUTORS,
-    REALTIME_PRIORITY_DESCRIPTION,
     SPIN_TIMEOUT,
     ParameterError,
     StopRequest,
     declare,
+    declare_realtime_priority,
     make_executor,
     spin_until,
     use_realtime_priority,
@@ -104,8 +104,7 @@ class HotPathNode(Node):
                                      "inside the process, and each outside topic through one subscription "
                                      "(exo_control.nodes.intra_process); false: every node subscribes on DDS",
                                      read_only=True)
-        self.realtime_priority = declare(self, "realtime_priority", 0, REALTIME_PRIORITY_DESCRIPTION, lo=0, hi=99,
-                                         read_only=True)
+        self.realtime_priority = declare_realtime_priority(self)
 
 
 class HotPath:

@@ -35,10 +35,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from exo_common.joints import JOINT_NAMES
 from exo_common.node_util import (
     COMMAND_QOS,
-    REALTIME_PRIORITY_DESCRIPTION,
     SENSOR_QOS,
     ParameterError,
     declare,
+    declare_realtime_priority,
     run_node,
 )
 from exo_common.sensor_io import pitch_quaternion
@@ -171,7 +171,7 @@ class SimNode(Node):
                 raise ParameterError(f"parameter '{name}' = {v}: needs 4 positive values (joint order)")
         if self.lockstep and not self.sim_time_mode:
             raise ParameterError("parameter 'lockstep' needs sim_time_mode: true (wall-clock mode cannot wait)")
-        realtime = d("realtime_priority", 0, REALTIME_PRIORITY_DESCRIPTION, lo=0, hi=99, read_only=True)
+        realtime = declare_realtime_priority(self)     # run_node applies it; checked here against the mode
         if realtime and self.sim_time_mode and not self.lockstep:
             raise ParameterError("parameter 'realtime_priority' needs wall-clock mode or lockstep: the free-running "
                                  "simulator never sleeps, and under SCHED_FIFO it would starve its core")
