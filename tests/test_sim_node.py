@@ -205,6 +205,13 @@ def test_wall_clock_topics_commands_watchdog_and_estop(graph, graph_env, domain_
                 i += 1
             time.sleep(0.005)
 
+    # the simulator may match our command publisher a little later than we matched its topics (discovery on a
+    # loaded machine): send until the command shows in the ground truth, then hold it for 0.6 s
+    assert _wait(lambda: pub.get_subscription_count() >= 1, 10.0), "sim_node did not subscribe joint_torque_cmd"
+    end = time.monotonic() + 10.0
+    while time.monotonic() < end and not np.allclose(side.snapshot("sim/ground_truth")[-1].motor_torque,
+                                                       [5.0, 0.0, 0.0, 0.0]):
+        keep_sending(["left_hip"], [5.0], 0.1)
     keep_sending(["left_hip"], [5.0], 0.6)
     last = side.snapshot("sim/ground_truth")[-1]
     assert np.allclose(last.motor_torque, [5.0, 0.0, 0.0, 0.0]), last.motor_torque
